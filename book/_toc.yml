@@ -22,4 +22,9 @@ parts:
       - file: arm_streams
   - caption: Back matter
     chapters:
+      - file: reproducing
+      - file: errata
       - file: references
+  - caption: Library reference
+    chapters:
+      - file: api/index

@@ -87,3 +87,34 @@ def note(name, value):
     from myst_nb import glue
 
     glue(name, float(value), display=False)
+
+
+def table(markdown, name, caption):
+    """A chapter's table: Markdown table text wrapped in a numbered, captioned MyST ``{table}`` with label ``name``.
+
+    The cell returns it; the build renders the caption ("Table n: ...") and ``{numref}`name``` links to it, and
+    ``python -m kneelib figures name`` writes its text (kneelib.figures). ``name``: lowercase letters, digits and
+    dashes, starting ``tab-`` (e.g. ``"tab-sz-table1"``); ``caption``: one line of MyST.
+
+    >>> t = table("| a | b |\\n|---|---|\\n| 1 | 2 |", "tab-demo", "A demo.")
+    >>> print(t.data)
+    :::{table} A demo.
+    :name: tab-demo
+    <BLANKLINE>
+    | a | b |
+    |---|---|
+    | 1 | 2 |
+    :::
+    <BLANKLINE>
+    """
+    from IPython.display import Markdown
+
+    if not isinstance(name, str) or not re.match(r"^tab-[a-z0-9][a-z0-9-]*$", name):
+        raise ValueError(f"table name {name!r} must start 'tab-' then lowercase letters, digits and dashes, "
+                         "like 'tab-sz-table1'")
+    if not caption or "\n" in caption:
+        raise ValueError("a table needs a one-line caption (it becomes 'Table n: caption' on the page)")
+    body = markdown.strip()
+    if not body.startswith("|"):
+        raise ValueError("table() wraps a Markdown table: text whose first line starts with '|'")
+    return Markdown(f":::{{table}} {caption}\n:name: {name}\n\n{body}\n:::\n")
