@@ -15,6 +15,7 @@ EXECUTE := $(if $(CI),force,)
 help:
 	@echo "make book   build the book into book/_build/html (every chapter executed; cached locally)"
 	@echo "make test   run the tests and kneelib's doctests (KNEELIB_FAST=1: short simulations)"
+	@echo "make budgets  site size, largest page and scenes against their budgets (BUILD=1: build times too, minutes)"
 	@echo "make lab    open the chapters in JupyterLab (needs: $(PY) -m pip install jupyterlab jupytext)"
 	@echo "make clean  remove the built site, scenes and execution cache; distclean also removes .venv"
 
@@ -38,6 +39,10 @@ book: venv
 
 test: venv
 	KNEELIB_FAST=1 $(PY) -m pytest
+
+.PHONY: budgets
+budgets: venv
+	$(PY) benchmarks/budgets.py $(if $(BUILD),--build,)
 
 lab: venv
 	@test -x $(VENV)/bin/jupyter-lab || { echo "run: $(PY) -m pip install jupyterlab jupytext" >&2; exit 1; }

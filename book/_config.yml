@@ -53,18 +53,30 @@ launch_buttons:
 
 
 sphinx:
+  # The API reference (book/api/) is built from kneelib's docstrings by autodoc.
+  extra_extensions:
+    - sphinx.ext.autodoc
   local_extensions:
     # kneelib/viz/sphinx_ext.py; the path (repository root, relative to this file) also lets Sphinx import kneelib.
     kneelib.viz.sphinx_ext: ../
+    # kneelib/viz/sphinx_api.py: docstrings' cross-references by the names Python code uses (re-exports, imports)
+    kneelib.viz.sphinx_api: ../
+    # kneelib/viz/sphinx_catalogue.py: the {kneelib-catalogue} listing of "Reproducing the papers", never stale
+    kneelib.viz.sphinx_catalogue: ../
   config:
     intersphinx_mapping: {}          # no inventories to download
     intersphinx_disabled_reftypes: ["*"]
     bibtex_reference_style: author_year
     bibtex_default_style: plain
     suppress_warnings: ["myst.domains"]
-    # The book has no API reference pages, so {py:mod}`kneelib...` and friends render as code without a link.
-    nitpick_ignore_regex:
-      - ["py:.*", "kneelib(\\..*)?"]
+    # API reference (book/api/): every public member of every module, in source order, without the signatures'
+    # type hints (the docstrings say shapes and units). {py:func}`kneelib...` in a chapter links to it.
+    autodoc_default_options: {members: true, ignore-module-all: true}
+    autodoc_member_order: bysource
+    autodoc_typehints: none
     nb_merge_streams: true
     # Markdown that a cell prints (tables of results) renders as MyST, citations and all
     nb_render_markdown_format: myst
+    # MathJax 3 served from the site (relative to _static, so it works from file:// and any host), copied at build
+    # time from the pinned package sphinx-mathjax-offline by kneelib/viz/sphinx_ext.py; no CDN.
+    mathjax_path: mathjax/tex-chtml-full.js

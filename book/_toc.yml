@@ -28,3 +28,13 @@ parts:
   - caption: Library reference
     chapters:
       - file: api/index
+        sections:
+          - file: api/spatial
+          - file: api/calibration
+          - file: api/estimation
+          - file: api/knee
+          - file: api/limb
+          - file: api/sim
+          - file: api/viz
+          - file: api/derivations
+          - file: api/commands

@@ -1,15 +1,21 @@
-"""Command line of kneelib: regenerate the data the book loads (DESIGN §8).
+"""Command line of kneelib: regenerate the data the book loads (DESIGN §8) and the book's figures as files.
 
     python -m kneelib data                 # every data set, into data/<name>/ of the repository
     python -m kneelib data arm             # data/arm/: the rehabilitation cell's 500 Hz streams
     python -m kneelib data arm --fast --out /tmp/arm    # short streams (the first second) elsewhere
     python -m kneelib data acl             # data/knee/acl_length.csv, scans.csv, calibration_points.csv
 
+    python -m kneelib figures --list                    # every named figure, table and scene, with its chapter
+    python -m kneelib figures fig-on-fig10 --out DIR    # run the chapter's cells, write DIR/fig-on-fig10.png, .svg
+    python -m kneelib figures acl tab-sz-table1 --fast  # a chapter's items and one table, short mode, into figures/
+
 A data set is one entry of :data:`DATASETS`: its name, the function that writes it and a one-line description.
 The function is called as ``write(out_dir, fast=bool, log=print)`` and returns the paths it wrote; ``data knee``
 and ``data acl`` slot in by adding an entry
-(``acl`` writes into ``data/knee/``, beside the runs it reads: :data:`HOMES`). Other commands (``figures``) add a sub-parser in :func:`build_parser`
-and a ``run_<command>(args)`` function, like ``data``.
+(``acl`` writes into ``data/knee/``, beside the runs it reads: :data:`HOMES`). ``figures`` is
+:func:`kneelib.figures.regenerate` (and :func:`kneelib.figures.catalogue` for ``--list``): figures as
+``<id>.png`` + ``<id>.svg``, tables as ``<id>.md``, scenes as ``<id>.html`` + ``<id>.png``, and ``figures.json``.
+Each command is a sub-parser in :func:`build_parser` and a ``run_<command>(args)`` function.
 """
 
 from __future__ import annotations
@@ -47,7 +53,13 @@ def writer(name):
 
 
 def run_data(args):
-    """``data``: regenerate the named data sets (all when none is named)."""
+    """``data``: regenerate the named data sets (all when none is named).
+
+    >>> run_data(build_parser().parse_args(["data", "nope"]))
+    Traceback (most recent call last):
+    ...
+    SystemExit: error: unknown data set(s) nope; choose from acl, arm, knee
+    """
     names = args.datasets or list(DATASETS)          # in DATASETS order: acl reads the knee runs
     unknown = [n for n in names if n not in DATASETS]
     if unknown:
@@ -65,8 +77,40 @@ def run_data(args):
     return 0
 
 
+def run_figures(args):
+    """``figures``: list the book's figures, tables and scenes (``--list``) or regenerate the named ones as files.
+
+    >>> run_figures(build_parser().parse_args(["figures", "--list", "tcp-pivot"]))
+    id ...
+    tcp-pivot  scene  tcp  Flange frames F1-F3 ...
+    0
+    """
+    from kneelib import figures
+
+    try:
+        if args.list:
+            entries = figures.resolve(args.items or None, figures.catalogue())
+            print(figures.format_list(entries))
+            kinds = {k: sum(e.kind == k for e in entries) for k in figures.KINDS}
+            print("\n" + ", ".join(f"{n} {k}{'s' * (n != 1)}" for k, n in kinds.items())
+                  + "; * reproduces an item of the papers")
+            missing = [f"{k} ({v})" for k, v in figures.PAPER_ITEMS.items() if v not in {e.id for e in entries}]
+            if missing and not args.items:
+                print("not yet in the book: " + "; ".join(missing))
+            return 0
+        paths = figures.regenerate(args.items or None, out=args.out, fast=args.fast, log=print)
+    except (ValueError, RuntimeError) as error:
+        raise SystemExit(f"error: {error}") from None
+    print(f"wrote {len(paths)} files into {args.out}")
+    return 0
+
+
 def build_parser():
-    """The argument parser: one sub-command per task (``data`` now; ``figures`` later)."""
+    """The argument parser: one sub-command per task (``data``, ``figures``).
+
+    >>> build_parser().parse_args(["figures", "fig-on-fig10", "--fast"]).out
+    'figures'
+    """
     parser = argparse.ArgumentParser(prog="python -m kneelib", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     data = sub.add_parser("data", help="regenerate the data sets in data/",
@@ -77,11 +121,28 @@ def build_parser():
                                     "itself)")
     data.add_argument("--fast", action="store_true", help="short simulations (needs --out)")
     data.set_defaults(run=run_data)
+    figures = sub.add_parser("figures", help="list the book's figures, tables and scenes, or regenerate them as files",
+                             description="Run the chapters' cells (as the book build does) and write each figure as "
+                                         "<id>.png + <id>.svg, each table as <id>.md, each scene as <id>.html + "
+                                         "<id>.png, and figures.json.")
+    figures.add_argument("items", nargs="*", metavar="ID|CHAPTER",
+                         help="figure/table/scene ids or chapter names (all their items); default everything")
+    figures.add_argument("--list", action="store_true", help="list them (id, kind, chapter, caption, paper) and exit")
+    figures.add_argument("--out", default="figures", help="folder to write into (default: ./figures)")
+    figures.add_argument("--fast", action="store_true", help="short simulations (KNEELIB_FAST=1)")
+    figures.set_defaults(run=run_figures)
     return parser
 
 
 def main(argv=None):
-    """Parse ``argv`` (default ``sys.argv[1:]``) and run the command; returns the exit status."""
+    """Parse ``argv`` (default ``sys.argv[1:]``) and run the command; returns the exit status.
+
+    >>> main(["figures", "--list", "fig-on-fig10"])
+    id ...
+    fig-on-fig10  figure  acl  The ACL's length through the motion ...  * Omrčen & Nemec 2002, Fig. 10
+    ...
+    0
+    """
     args = build_parser().parse_args(argv)
     return args.run(args)
 

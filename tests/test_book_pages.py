@@ -2,7 +2,10 @@
 
 A citation must exist in book/references.bib, a number glued into the prose must be glued by a cell of the same
 page (literally or through an f-string name), and a cell that imports PyBullet must hide its stderr (PyBullet prints
-its build time there on first import, and the strict build fails on any stderr). Chapter-specific claims live in test_chapter_*.py.
+its build time there on first import, and the strict build fails on any stderr). Cross-references: every page starts
+with a ``(label)=`` line above its title, links other pages by label (no {doc} role, no Markdown link to a file), and
+every ``(erratum-...)=`` / ``(note-...)=`` admonition of the chapters is linked from the errata page, which links no
+label that does not exist. Chapter-specific claims live in test_chapter_*.py.
 """
 
 import re
@@ -14,6 +17,8 @@ BOOK = Path(__file__).resolve().parents[1] / "book"
 PAGES = re.findall(r"file:\s*(\S+)", (BOOK / "_toc.yml").read_text(encoding="utf-8"))
 ROOT = re.search(r"root:\s*(\S+)", (BOOK / "_toc.yml").read_text(encoding="utf-8")).group(1)
 CHAPTERS = [p for p in PAGES if p != "references"]
+ALL_PAGES = [ROOT, *PAGES]                              # chapters, back matter and API pages: all in the toc
+CITING = [p for p in ALL_PAGES if p != "references"]   # the references page lists the bibliography instead
 
 
 def text(name):
@@ -39,7 +44,7 @@ def test_bibliography_has_no_duplicate_keys():
     assert len(keys) == len(set(keys)), sorted(k for k in set(keys) if keys.count(k) > 1)
 
 
-@pytest.mark.parametrize("name", [ROOT, *CHAPTERS])
+@pytest.mark.parametrize("name", CITING)
 def test_page_cites_only_keys_in_the_bibliography(name):
     cited = {k.strip() for group in re.findall(r"\{cite(?::\w+)?\}`([^`]+)`", text(name)) for k in group.split(",")}
     assert cited, f"{name} cites nothing"
@@ -76,3 +81,54 @@ def test_figure_functions_make_bare_figures():
                  for line in p.read_text(encoding="utf-8").splitlines()
                  if re.search(r"plt\.(subplots|figure)\(", line) and ">>>" not in line]
     assert not offenders, offenders
+
+
+# ---------------------------------------------------------------------------------------------- cross-references
+LABEL_LINE = re.compile(r"^\(([A-Za-z0-9_-]+)\)=\s*$", flags=re.M)
+REF = re.compile(r"\{(?:ref|numref)\}`(?:[^`<]*<)?([^`<>]+?)>?`")
+
+
+def labels(name):
+    """Targets a page defines: ``(label)=`` lines and the ``name:`` of its figures, tables and scenes' cells."""
+    page = text(name)
+    names = re.findall(r"^\s*:?name:\s*([a-z0-9-]+)\s*$", page, flags=re.M)
+    return set(LABEL_LINE.findall(page)) | set(names)
+
+
+def erratum_labels(name):
+    return {lab for lab in LABEL_LINE.findall(text(name)) if re.match(r"(erratum|note)-", lab)}
+
+
+def test_every_erratum_and_note_of_the_chapters_is_linked_from_the_errata_page():
+    found = {lab: name for name in ALL_PAGES if name != "errata" for lab in erratum_labels(name)}
+    assert found, "no (erratum-...)= or (note-...)= labels found in the chapters"
+    linked = set(REF.findall(text("errata")))
+    missing = sorted(f"{lab} ({name}.md)" for lab, name in found.items() if lab not in linked)
+    assert not missing, f"errata.md does not link: {missing}"
+
+
+def test_the_errata_page_links_only_labels_that_exist():
+    defined = set().union(*(labels(name) for name in ALL_PAGES))
+    broken = sorted(set(REF.findall(text("errata"))) - defined)
+    assert not broken, broken
+
+
+def test_labels_are_unique_across_the_book():
+    seen = [lab for name in ALL_PAGES for lab in LABEL_LINE.findall(text(name))]
+    assert len(seen) == len(set(seen)), sorted({lab for lab in seen if seen.count(lab) > 1})
+
+
+@pytest.mark.parametrize("name", ALL_PAGES)
+def test_page_links_other_pages_by_label_not_by_file_name(name):
+    page = text(name)
+    doc_roles = re.findall(r"\{doc\}`[^`]*`", page)
+    file_links = re.findall(r"\]\((?!https?:|mailto:)[^)\s]*\.(?:md|html|ipynb)(?:#[^)\s]*)?\)", page)
+    assert not doc_roles and not file_links, doc_roles + file_links
+
+
+@pytest.mark.parametrize("name", ALL_PAGES)
+def test_page_starts_with_a_label_line_before_its_title(name):
+    page = re.sub(r"\A---\n.*?\n---\n", "", text(name), count=1, flags=re.S)   # jupytext front matter
+    lines = [line for line in page.splitlines() if line.strip()]
+    assert len(lines) >= 2 and LABEL_LINE.match(lines[0]), f"{name}: first line {lines[0]!r} is not (label)="
+    assert lines[1].startswith("# "), f"{name}: the label is not directly above the page title: {lines[1]!r}"

@@ -13,6 +13,7 @@ from PIL import Image
 
 from kneelib.viz import Scene, write
 
+# Shared with test_site_reader.py (the flags that work in this container: software WebGL, no background traffic).
 FLAGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars",
          "--window-size=800,500"]

@@ -102,7 +102,8 @@ def test_shows_the_two_scenes_under_their_names_and_hides_pybullets_output():
 
 
 def test_cells_are_short():
-    assert max(len(c.strip().splitlines()) for c in _cells()) <= 16
+    code = [re.sub(r"\A---\n.*?\n---\n", "", c, flags=re.S) for c in _cells()]   # without a figure's metadata
+    assert max(len(c.strip().splitlines()) for c in code) <= 16
 
 
 def test_cites_keys_in_the_bibliography():

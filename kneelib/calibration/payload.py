@@ -1,7 +1,7 @@
 """Gravity and offset compensation of a wrist force/torque sensor (Omrčen & Nemec 2002, section 1.2).
 
 Model of the raw reading in the sensor frame S for a payload (sensor body + gripper) of mass ``m`` with centre of
-gravity ``c`` (in S), in a static pose with orientation ``R_WS``:
+gravity ``c`` (in S), in a static pose with orientation ``R_WS``::
 
     force  = F_comp + F_off,            F_comp = R_WS.T @ (0, 0, -m g)        (eqs. 4, 9)
     torque = c x F_comp + M_off                                                (eqs. 5, 10)
@@ -38,6 +38,17 @@ class Payload:
     maps each of those names to its standard error estimated from the residuals (NaN where the poses leave no
     redundancy). ``residual_rms_force/torque`` are over all poses passed in; ``condition_number`` is that of the
     column-scaled design (the worse of the force and torque blocks).
+
+    >>> from kneelib.spatial import random_rotations
+    >>> rng = np.random.default_rng(1)
+    >>> R = random_rotations(8, rng)
+    >>> F = gravity_in_sensor(R, 1.5) + [0.3, -0.2, 1.0]                   # 1.5 kg at c = (1, 2, 5) cm
+    >>> M = np.cross([0.01, 0.02, 0.05], F - [0.3, -0.2, 1.0]) + [0.01, 0.0, -0.02]
+    >>> p = identify_payload(R, F + rng.normal(0, 0.05, F.shape), M + rng.normal(0, 0.002, M.shape))
+    >>> p.method, p.n_poses, round(p.mass, 3), sorted(p.std_errors)
+    ('lstsq', 8, 1.502, ['com', 'force_offset', 'mass', 'torque_offset'])
+    >>> bool(abs(p.mass - 1.5) < 3 * p.std_errors["mass"]), p.std_errors["com"].shape   # the error is in its bar
+    (True, (3,))
     """
 
     mass: float
@@ -245,14 +256,19 @@ def _identify_paper(u, force, torque, g):
 def identify_payload(R_WS, force, torque, *, g=G, method="lstsq", min_spread_deg=MIN_SPREAD_DEG):
     """Mass, centre of gravity and sensor offsets from static readings (Omrčen & Nemec 2002, eqs. 4-20).
 
-    Parameters
-    ----------
-    R_WS : (N, 3, 3) sensor orientation in the world for each static pose.
-    force, torque : (N, 3) raw readings in S (N, N·m): the wrench of the tool side on the sensor.
-    g : gravitational acceleration (m/s²).
-    method : ``"lstsq"`` (all N >= 3 poses, efficient) or ``"paper"`` (eqs. 11-12 on the first 2 poses, then
+    Parameters:
+
+    ``R_WS``
+        (N, 3, 3) sensor orientation in the world for each static pose.
+    ``force``, ``torque``
+        (N, 3) raw readings in S (N, N·m): the wrench of the tool side on the sensor.
+    ``g``
+        gravitational acceleration (m/s²).
+    ``method``
+        ``"lstsq"`` (all N >= 3 poses, efficient) or ``"paper"`` (eqs. 11-12 on the first 2 poses, then
         eqs. 17-20 on the first 3).
-    min_spread_deg : refuse orientations whose gravity directions in S spread less than this about either of two
+    ``min_spread_deg``
+        refuse orientations whose gravity directions in S spread less than this about either of two
         axes (the torque unknowns are then not separable).
 
     Returns a :class:`Payload`; its residuals are over all N poses.

@@ -5,7 +5,7 @@ Everything the estimators of :mod:`kneelib.calibration.payload` see of an orient
 in the sensor frame S, ``d = R_WS.T @ (0, 0, -1)`` (minus the paper's ``a``): turning the robot about the vertical
 changes nothing. So an orientation set is a set of points ``d_i`` on the unit sphere, and for least squares with
 independent Gaussian noise (``sigma_force`` N per force component, ``sigma_torque`` N·m per torque component) the
-Cramér-Rao bounds depend on those points only through their mean and covariance ``C = cov(d)``:
+Cramér-Rao bounds depend on those points only through their mean and covariance ``C = cov(d)``::
 
     var(m)    = sigma_force² / (g² n tr C)                      (force block, eq. 11 generalised)
     cov(m c)  = sigma_torque² / (g² n) (tr C I - C)^-1           (torque block, eq. 13 generalised)
@@ -213,6 +213,12 @@ class OrientationPlan:
     ``expected`` the RMSE (kg, m, N, N·m) of each parameter expected at the noise and payload given (the CRB for
     ``"lstsq"``, the linearised covariance for ``"paper"``); ``paper_determinant`` the normalised
     ``det(F_b - F_a)`` of eq. 19 for the first three poses (0 means the paper's formula cannot be used).
+
+    >>> plan = suggest_orientations(6, np.radians(45))
+    >>> plan.method, plan.R_WS.shape, plan.tilt_deg.round(1)         # all six at the largest tilt allowed
+    ('lstsq', (6, 3, 3), array([45., 45., 45., 45., 45., 45.]))
+    >>> sorted(plan.expected), round(plan.expected["mass"] * 1e3, 1)      # expected RMSE of the mass: g
+    (['com', 'force_offset', 'mass', 'torque_offset'], 2.9)
     """
 
     R_WS: np.ndarray
@@ -397,6 +403,14 @@ class Study:
     of each parameter for each configuration; ``bound[config][name]`` (K,) the expected RMSE (the CRB of the
     configuration's poses for ``"lstsq"``, the linearised figure for ``"paper"``); ``crb[config][name]`` (K,) the
     Cramér-Rao bound of the configuration's poses, whatever its method; ``n_trials`` and ``seed`` as used.
+
+    >>> s = tilt_study([30, 90], 6, n_trials=30)
+    >>> s.x, s.x_label
+    (array([30., 90.]), 'largest tilt from pointing down (deg)')
+    >>> list(s.rmse)
+    ['paper (3 poses)', 'lstsq (same 3 poses)', 'lstsq (6 poses)']
+    >>> s.ratio("lstsq (6 poses)", "mass").shape           # Monte Carlo RMSE over the CRB, per tilt
+    (2,)
     """
 
     x: np.ndarray

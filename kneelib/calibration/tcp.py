@@ -1,7 +1,7 @@
 """Tool-centre-point (pivot) calibration (Omrčen & Nemec 2002, section 1.3).
 
 The tool tip rests on one fixed point while the flange takes N orientations. With the flange pose ``(R_BF, p_BF)``
-in the robot base, the unknown tool offset ``T_O`` (tip in F) and the unknown point ``T_T`` (in B) satisfy
+in the robot base, the unknown tool offset ``T_O`` (tip in F) and the unknown point ``T_T`` (in B) satisfy::
 
     p_BF + R_BF @ T_O = T_T                                                     (eq. 23, corrected; eq. 24)
 
@@ -30,6 +30,16 @@ class TcpCalibration:
     ``tool_offset`` (m, tip in the flange frame F), ``pivot`` (m, the touched point in the base B), ``rms_residual``
     (m, RMS distance of the per-pose tip positions from the pivot), ``std_errors`` (names -> standard errors, NaN
     without redundancy) and ``condition_number`` of the system solved.
+
+    >>> from kneelib.spatial import random_rotations
+    >>> R = random_rotations(6, np.random.default_rng(0))
+    >>> t, P = np.array([0.01, 0.02, 0.15]), np.array([0.5, 0.1, 0.3])      # tool tip in F, pivot in B (m)
+    >>> p_BF = P - R @ t + np.random.default_rng(2).normal(0, 1e-4, (6, 3))   # 0.1 mm of touch error
+    >>> cal = calibrate_tcp(R, p_BF)
+    >>> cal.method, cal.n_poses, (cal.tool_offset * 1e3).round(1)             # mm
+    ('lstsq', 6, array([ 10.,  20., 150.]))
+    >>> bool(cal.rms_residual < 2e-4), sorted(cal.std_errors)
+    (True, ['pivot', 'tool_offset'])
     """
 
     tool_offset: np.ndarray
@@ -114,12 +124,16 @@ def _tcp_lstsq(R, p):
 def calibrate_tcp(R_BF, p_BF, *, method="lstsq", min_spread_deg=MIN_SPREAD_DEG):
     """Tool offset in the flange and the touched point in the base (Omrčen & Nemec 2002, eqs. 23-28).
 
-    Parameters
-    ----------
-    R_BF : (N, 3, 3) flange orientations in the base, N >= 3, while the tip rests on one fixed point.
-    p_BF : (N, 3) flange positions in the base (m).
-    method : ``"lstsq"`` (all poses, eq. 25 generalised) or ``"paper"`` (eq. 28 on the first 3 poses).
-    min_spread_deg : refuse pose sets whose orientations differ by less than this about a second axis.
+    Parameters:
+
+    ``R_BF``
+        (N, 3, 3) flange orientations in the base, N >= 3, while the tip rests on one fixed point.
+    ``p_BF``
+        (N, 3) flange positions in the base (m).
+    ``method``
+        ``"lstsq"`` (all poses, eq. 25 generalised) or ``"paper"`` (eq. 28 on the first 3 poses).
+    ``min_spread_deg``
+        refuse pose sets whose orientations differ by less than this about a second axis.
 
     Returns a :class:`TcpCalibration`; ``rms_residual`` is over all N poses.
 

@@ -195,6 +195,16 @@ class TcpAccuracy:
     (:func:`paper_rmse`, first 3 poses; NaN where skipped). Per set: ``labels``, ``n_poses``, ``spread_deg``
     (:func:`kneelib.calibration.tcp.orientation_spread_deg`), ``cond_paper`` (condition number of eq. 28's
     matrix). ``sigma`` (n_sigma,) m; ``n_trials``; ``seed``.
+
+    >>> a = tcp_accuracy([cone_orientations(30.0, 3), cone_orientations(30.0, 12)], [1e-4, 5e-4], n_trials=50,
+    ...                  labels=["3 touches", "12 touches"])
+    >>> a.labels, a.n_poses, a.crb.shape              # (sets, touch errors)
+    (('3 touches', '12 touches'), array([ 3, 12]), (2, 2))
+    >>> (a.crb * 1e3).round(2)                         # mm: four times the touches, half the error
+    array([[0.25, 1.27],
+           [0.13, 0.64]])
+    >>> bool(np.all(np.abs(a.efficiency() - 1) < 0.2))     # least squares reaches the bound
+    True
     """
 
     labels: tuple
@@ -269,15 +279,21 @@ def tcp_accuracy(R_sets, sigmas, n_trials=None, seed=0, *, labels=None, paper=Tr
                  pivot=PIVOT):
     """Monte Carlo RMSE of the tool offset by eq. 28 and by least squares, with the Cramér-Rao bound.
 
-    Parameters
-    ----------
-    R_sets : sequence of (N_i, 3, 3) flange orientation sets (N_i >= 3; eq. 28 uses the first 3 of each).
-    sigmas : (n_sigma,) touch errors in m (isotropic Gaussian per axis per pose).
-    n_trials : trials per cell (default :func:`default_trials`); both methods see the same noisy data.
-    seed : cell (i, j) draws from ``np.random.default_rng([seed, i, j])``, so cells are independent and a table
+    Parameters:
+
+    ``R_sets``
+        sequence of (N_i, 3, 3) flange orientation sets (N_i >= 3; eq. 28 uses the first 3 of each).
+    ``sigmas``
+        (n_sigma,) touch errors in m (isotropic Gaussian per axis per pose).
+    ``n_trials``
+        trials per cell (default :func:`default_trials`); both methods see the same noisy data.
+    ``seed``
+        cell (i, j) draws from ``np.random.default_rng([seed, i, j])``, so cells are independent and a table
         is reproducible cell by cell.
-    labels : one name per set (default "set 0", "set 1", ...); ``tool_offset`` (3,) in F and ``pivot`` (3,) in B, m.
-    paper : evaluate eq. 28 too (bool, or one bool per set); its columns are NaN for skipped sets and inf for
+    ``labels``
+        one name per set (default "set 0", "set 1", ...); ``tool_offset`` (3,) in F and ``pivot`` (3,) in B, m.
+    ``paper``
+        evaluate eq. 28 too (bool, or one bool per set); its columns are NaN for skipped sets and inf for
         sets where eq. 28 is singular (the library refuses them).
 
     The library's spread guard is switched off (``min_spread_deg=0``) so that small tilts can be studied; sets that
@@ -391,7 +407,14 @@ def headline_figures(sigma=0.1e-3, tilt_deg=30.0, n_trials=None, seed=28):
 
 
 def print_headline_figures(**kwargs):
-    """Print :func:`headline_figures` one per line (``python -m kneelib.calibration.tcp_study``)."""
+    """Print :func:`headline_figures` one per line (``python -m kneelib.calibration.tcp_study``).
+
+    >>> print_headline_figures(n_trials=20)      # doctest: +ELLIPSIS
+    paper_3_mm                           2...
+    lstsq_3_mm                           0...
+    ...
+    tilt_12_for_0.1mm_deg               39...
+    """
     for name, value in headline_figures(**kwargs).items():
         print(f"{name:32s} {value:10.4f}")
 

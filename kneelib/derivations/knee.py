@@ -6,7 +6,7 @@ Functions and what they prove (``check_...`` return residuals that are zero when
 * :func:`cardan_rotation`: ``R_TiFe = Rz(-internal) Ry(-varus) Rx(flexion)`` (the tibia in the femur is
   ``Rx(-flexion) Ry(varus) Rz(internal)``), the Cardan form of the JCS angles (Grood & Suntay 1983).
 * :func:`check_cardan_equals_gs`: with ``R = cardan_rotation(...)``, Grood & Suntay's geometric definitions (e1 =
-  x_Fe, e3 = z_Ti, floating e2 = e3 x e1 / |e3 x e1|; ``sin varus = e1.e3``, ``cos flexion = e2.y_Fe``,
+  x_Fe, e3 = z_Ti, floating ``e2 = e3 x e1 / |e3 x e1|``; ``sin varus = e1.e3``, ``cos flexion = e2.y_Fe``,
   ``sin flexion = -e2.z_Fe``, ``sin internal = e2.x_Ti``, ``cos internal = e2.y_Ti``) give back the same angles.
   ``|e3 x e1| = cos varus``: :func:`gimbal_lock_condition` (zero iff varus = ±90°).
 * :func:`inverse_formulas`, :func:`check_inverse_formulas`: ``flexion = atan2(R21, R22)``, ``varus = asin R20``,
@@ -78,7 +78,11 @@ def cardan_rotation(flexion=FLEXION, varus=VARUS, internal=INTERNAL):
 
 
 def jcs_axes(R):
-    """``(e1, e2 * |e3 x e1|, e3)``: the JCS axes in Ti from ``R_TiFe``, e2 left unnormalised (no square root)."""
+    """``(e1, e2 * |e3 x e1|, e3)``: the JCS axes in Ti from ``R_TiFe``, e2 left unnormalised (no square root).
+
+    >>> jcs_axes(cardan_rotation())[1].T          # the floating axis, scaled by |e3 x e1| = cos(varus)
+    Matrix([[sin(gamma)*cos(beta), cos(beta)*cos(gamma), 0]])
+    """
     e1, e3 = R[:, 0], sp.Matrix([0, 0, 1])
     return e1, e3.cross(e1), e3
 
@@ -101,6 +105,9 @@ def check_cardan_equals_gs():
     ``e2u = e3 x e1 = cos(varus) e2``; with cos(varus) > 0, each definition is checked multiplied through by it:
     ``e2u - cos(beta) (sin g, cos g, 0)``, ``e1.e3 - sin b``, ``e2u.y_Fe - cos b cos a``, ``-e2u.z_Fe - cos b sin a``,
     ``e2u.x_Ti - cos b sin g``, ``e2u.y_Ti - cos b cos g``.
+
+    >>> [r.is_zero_matrix for r in check_cardan_equals_gs()]
+    [True, True, True, True, True, True]
     """
     R = cardan_rotation()
     e1, e2u, e3 = jcs_axes(R)
@@ -154,14 +161,23 @@ def check_angular_velocity():
 
 
 def femur_origin():
-    """``d = q1 e1 + q2 e2 + q3 e3``: the femur origin in Ti from the JCS translations."""
+    """``d = q1 e1 + q2 e2 + q3 e3``: the femur origin in Ti from the JCS translations.
+
+    >>> femur_origin().subs({FLEXION: 0, VARUS: 0, INTERNAL: 0}).T      # neutral: the axes are Ti's
+    Matrix([[q_1, q_2, q_3]])
+    """
     R = cardan_rotation()
     e2 = sp.Matrix([sp.sin(INTERNAL), sp.cos(INTERNAL), 0])
     return Q1 * R[:, 0] + Q2 * e2 + Q3 * sp.Matrix([0, 0, 1])
 
 
 def twist_from_rates():
-    """``A`` (6 x 6) with ``xi = (v, w) = A q'``, q = (flexion, varus, internal, q1, q2, q3), from d and R."""
+    """``A`` (6 x 6) with ``xi = (v, w) = A q'``, q = (flexion, varus, internal, q1, q2, q3), from d and R.
+
+    >>> A = twist_from_rates()
+    >>> A.shape, sp.simplify(A[3:, 0]).T        # flexion turns the femur about e1, the femur's x axis
+    ((6, 6), Matrix([[cos(beta)*cos(gamma), -sin(gamma)*cos(beta), sin(beta)]]))
+    """
     q = (FLEXION, VARUS, INTERNAL, Q1, Q2, Q3)
     R, d = cardan_rotation(), femur_origin()
     cols = []
@@ -176,6 +192,15 @@ def coordinate_jacobian():
 
     Rows: flexion' = a1.w, varus' = -e2.w, internal' = -a3.w, and ``q_i' = a_i . (v + q1 e1 x w + q2 internal' n)``
     with a1 = (e1 - s e3)/c², a3 = (e3 - s e1)/c², n = e3 x e2, s = sin(varus), c = cos(varus).
+
+    >>> coordinate_jacobian().subs({FLEXION: 0, VARUS: 0, INTERNAL: 0, Q1: 0, Q2: 0, Q3: 0})   # neutral pose
+    Matrix([
+    [0, 0, 0, 1,  0,  0],
+    [0, 0, 0, 0, -1,  0],
+    [0, 0, 0, 0,  0, -1],
+    [1, 0, 0, 0,  0,  0],
+    [0, 1, 0, 0,  0,  0],
+    [0, 0, 1, 0,  0,  0]])
     """
     R = cardan_rotation()
     e1, e3 = R[:, 0], sp.Matrix([0, 0, 1])
@@ -201,7 +226,12 @@ def check_jacobian_inverts_twist():
 
 
 def knee_wrench():
-    """``W = J^T Q`` (6 x 1: force in Ti, torque about O_Fe in Ti) for generalised forces ``Q = (Q_1..Q_6)``."""
+    """``W = J^T Q`` (6 x 1: force in Ti, torque about O_Fe in Ti) for generalised forces ``Q = (Q_1..Q_6)``.
+
+    >>> W, Q = knee_wrench()
+    >>> W.subs({FLEXION: 0, VARUS: 0, INTERNAL: 0, Q1: 0, Q2: 0, Q3: 0}).T     # neutral: force, then torque
+    Matrix([[Q_4, Q_5, Q_6, Q_1, -Q_2, -Q_3]])
+    """
     Q = sp.Matrix(sp.symbols("Q_1:7", real=True))
     return coordinate_jacobian().T * Q, Q
 
@@ -210,6 +240,16 @@ def path_stiffness():
     """``K = J^T D^T diag(k) D J`` on the path, ``D = [-s | I_5]``: returns ``(K, k (5 symbols), s (5 symbols))``.
 
     With zero path slopes s this is the brief's ``J^T diag(k) J`` (k at the toe slopes, flexion unsprung).
+
+    >>> K, k, s = path_stiffness()
+    >>> K.subs({FLEXION: 0, VARUS: 0, INTERNAL: 0, Q1: 0, Q2: 0, Q3: 0}).subs(dict.fromkeys(s, 0))
+    Matrix([
+    [k_3,   0,   0, 0,   0,   0],
+    [  0, k_4,   0, 0,   0,   0],
+    [  0,   0, k_5, 0,   0,   0],
+    [  0,   0,   0, 0,   0,   0],
+    [  0,   0,   0, 0, k_1,   0],
+    [  0,   0,   0, 0,   0, k_2]])
     """
     k = sp.Matrix(sp.symbols("k_1:6", positive=True))
     s = sp.Matrix(sp.symbols("s_1:6", real=True))
@@ -227,6 +267,11 @@ def fujie_error_map(dim=6, sign=1):
     restoring wrench on the femur (:func:`kneelib.knee.laxity.knee_wrench`), which is also what this project's
     sensor convention reads (the tool side's wrench on the sensor): then ``M = I + C K`` and the loop diverges for
     positive C; feed the controller ``f = -(compensated reading in K)`` or use a negative C.
+
+    >>> fujie_error_map(1)[1]                   # one direction: e(n) = (1 - c k) e(n-1) + c f*
+    (Matrix([[-C_00*K_00 + 1]]), Matrix([[C_00*fs_1]]))
+    >>> fujie_error_map(1, sign=-1)[1][0]       # the knee's own wrench fed back: 1 + c k, divergent
+    Matrix([[C_00*K_00 + 1]])
     """
     C = sp.Matrix(dim, dim, lambda i, j: sp.Symbol(f"C_{i}{j}", real=True))
     K = sp.Matrix(dim, dim, lambda i, j: sp.Symbol(f"K_{i}{j}", real=True))

@@ -108,6 +108,13 @@ class ExactArm:
 
     ``alpha[i]`` is ``(cos, sin)`` of the upper-arm angle (plane: from the x axis, eq. 14; space: from the z axis,
     eq. 20) and ``beta[i]`` (space only) of the azimuth (eq. 20). Points are derived properties (``elbows`` ...).
+
+    >>> arm = random_plane_arm(3, seed=0)
+    >>> arm.dim, arm.motion, arm.n_poses, arm.r_e          # exact rationals: the upper arm is 294 mm
+    (2, 'general', 3, 147/500)
+    >>> c, s = arm.alpha[0]
+    >>> c**2 + s**2, arm.elbows[0] == arm.shoulder + arm.r_e * arm.upper_arm[0]
+    (1, True)
     """
 
     dim: int
@@ -337,6 +344,10 @@ class System:
 
     ``labels[k] = (eq, pose, component)``: the paper's equation number of row ``k`` (poses >= 3 reuse the numbers of
     the paper's second pose), the 1-based pose and the coordinate (``"x"``, ``"y"``, ``"z"`` or ``""``).
+
+    >>> s = System(sp.Matrix([length("q_e") - length("r_e")]), (length("q_e"), length("r_e")), ((0, 1, ""),))
+    >>> s.n_equations, s.n_unknowns, system_rank(s, random_plane_arm(1, seed=0))     # one row for two unknowns
+    (1, 2, 1)
     """
 
     residuals: sp.Matrix

@@ -54,7 +54,7 @@ class KneeAnatomy:
     """Joint surfaces and ACL insertions of the specimen (assumed sizes; see the module docstring), SI units.
 
     condyle_radius: sagittal radius of the condyles about the flexion axis (= the specimen's plateau height), m.
-    condyle_x: |x| of each condyle's centre plane, m; condyle_width: mediolateral width of each articular patch, m;
+    condyle_x: ``|x|`` of each condyle's centre plane, m; condyle_width: mediolateral width of each articular patch, m;
     condyle_roundness: mediolateral radius of curvature of the condyles, m; condyle_arc: (from, to) angle of the
     patch about the flexion axis, rad, 0 = distal, positive towards posterior. plateau_height (m): the plateau lies at
     z = -plateau_height in Ti; plateau_centres_y (m); plateau_semi_axes (x, y) m; plateau_curvature (medial,

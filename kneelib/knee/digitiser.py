@@ -86,6 +86,13 @@ class Scan:
     surface, the bundle ('AM', 'PL'), the area's outline or the calibration point ('A', 'B', 'C'); ``measured`` (N,
     3) the readings in D; ``true_bone`` (N, 3) the touched points in the bone frame (simulation truth);
     ``R_DB, p_DB`` the bone's true placement in D (truth); ``digitiser`` the device.
+
+    >>> s = scan_bone("tibia", seed=1)
+    >>> s.bone, len(s.kinds), [s.names[i] for i in s.index("calibration")]
+    ('tibia', 63, ['A', 'B', 'C'])
+    >>> err = np.linalg.norm(s.points("calibration") - (s.truth("calibration") @ s.R_DB.T + s.p_DB), axis=1)
+    >>> bool(err.max() < 1e-4)                       # the paper's digitiser reads to some µm
+    True
     """
 
     bone: str

@@ -31,7 +31,15 @@ MIN_ANGLE = 1e-6
 @dataclass(frozen=True)
 class HelicalAxis:
     """Finite helical axis (arrays with leading batch axes): direction (..., 3) unit, point (..., 3) closest to the
-    frame's origin (m), angle (...) in [0, π] (rad) about ``direction``, translation (...) along it (m)."""
+    frame's origin (m), angle (...) in [0, π] (rad) about ``direction``, translation (...) along it (m).
+
+    >>> from kneelib.spatial import rotation_about
+    >>> h = helical_axis(np.eye(3), np.zeros(3), rotation_about([1.0, 0, 0], np.pi / 2), [0.0, 0.01, -0.01])
+    >>> h.direction, h.point.round(12) + 0.0           # a quarter turn about the line x through (0, 1 cm, 0)
+    (array([1., 0., 0.]), array([0.  , 0.01, 0.  ]))
+    >>> round(float(np.degrees(h.angle)), 6), float(h.translation)
+    (90.0, 0.0)
+    """
 
     direction: np.ndarray
     point: np.ndarray

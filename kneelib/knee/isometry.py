@@ -81,6 +81,13 @@ class IsometryMap:
     ``best`` (3,) the most isometric femoral point in Fe (refined between the grid points when the map was made with
     a length function, and kept inside the grid); ``best_change`` its change; ``tibial`` (3,) the tibial end, in
     the frame ``tibial_frame`` ("Ti" for :func:`isometry_map`, "B" for maps measured in the robot base).
+
+    >>> from kneelib.knee import passive_pose
+    >>> m = isometry_map(*passive_pose(np.radians(np.arange(0.0, 111.0, 10.0))), n_y=5, n_z=5)
+    >>> m.change.shape, m.lengths.shape, m.tibial_frame         # 12 poses over a 5 x 5 grid
+    ((5, 5), (12, 5, 5), 'Ti')
+    >>> bool(m.best_change < 0.02 * np.nanmax(m.change))          # the best graft changes by a fraction of a mm
+    True
     """
 
     ys: np.ndarray
@@ -98,6 +105,15 @@ def map_from_lengths(ys, zs, points, lengths, tibial, lengths_of=None, tibial_fr
 
     ``lengths_of``: optional function of femoral points (M, 3) in Fe -> lengths (N, M); with it the best grid point
     is refined (Nelder-Mead over y and z on the notch wall), so the optimum is not tied to the grid spacing.
+
+    >>> from kneelib.limb.angles import rot_x          # a toy knee: a hinge about Ti's x axis
+    >>> R, p, t = rot_x(np.radians([0.0, 30.0, 60.0, 90.0])), np.zeros((4, 3)), [0.0, 0.0, -0.03]
+    >>> ys = zs = np.linspace(-0.01, 0.01, 5)
+    >>> Y, Z = np.meshgrid(ys, zs, indexing="ij")
+    >>> P = np.c_[np.full(25, 0.02), Y.ravel(), Z.ravel()]       # femoral candidates on the plane x = 2 cm
+    >>> m = map_from_lengths(ys, zs, P, graft_lengths(R, p, P, t), t)
+    >>> m.best, m.best_change, m.change.shape                     # the point on the hinge axis is isometric
+    (array([0.02, 0.  , 0.  ]), 0.0, (5, 5))
     """
     L = np.asarray(lengths, dtype=float)
     change = length_change(L)
@@ -117,6 +133,16 @@ def refine_best(lengths_of, start, bounds=None):
 
     ``lengths_of(points (M, 3)) -> (N, M)``. The length change is a maximum minus a minimum, so it has kinks:
     Nelder-Mead (no gradients) to 1 µm.
+
+    >>> from kneelib.limb.angles import rot_x          # a toy knee: a hinge about Ti's x axis
+    >>> R, p, t = rot_x(np.radians([0.0, 30.0, 60.0, 90.0])), np.zeros((4, 3)), [0.0, 0.0, -0.03]
+    >>> lengths_of = lambda F: graft_lengths(R, p, F, t)
+    >>> best, change = refine_best(lengths_of, [0.02, 0.003, 0.002])
+    >>> best.round(6) + 0.0, change < 1e-8                 # found the hinge axis (y = z = 0), x kept
+    (array([0.02, 0.  , 0.  ]), True)
+    >>> bounds = ((0.0025, 0.01), (-0.01, 0.01))          # y may not go below 2.5 mm: the search stops there
+    >>> refine_best(lengths_of, [0.02, 0.003, 0.002], bounds=bounds)[0].round(5)
+    array([0.02  , 0.0025, 0.0025])
     """
     from scipy.optimize import minimize
 
@@ -136,7 +162,15 @@ def refine_best(lengths_of, start, bounds=None):
 
 def isometry_map(R_TiFe, p_TiFe, tibial_Ti=None, anatomy=None, **grid):
     """The isometry map over the notch for femur poses ``(R_TiFe (N, 3, 3), p_TiFe (N, 3))`` and a tibial point
-    (default: the ACL's mid insertion). ``grid``: keyword arguments of :func:`notch_grid`."""
+    (default: the ACL's mid insertion). ``grid``: keyword arguments of :func:`notch_grid`.
+
+    >>> from kneelib.knee import passive_pose
+    >>> m = isometry_map(*passive_pose(np.radians(np.arange(0.0, 111.0, 10.0))), n_y=5, n_z=5)
+    >>> (m.best * 1e3).round(1)                          # mm in Fe: the most isometric point on the notch wall
+    array([10. , -2. ,  0.3])
+    >>> round(m.best_change * 1e3, 2), round(float(np.nanmax(m.change)) * 1e3, 1)    # mm, best and worst
+    (0.22, 19.2)
+    """
     a = KneeAnatomy() if anatomy is None else anatomy
     t = a.tibial_insertion("mid") if tibial_Ti is None else as_vectors(tibial_Ti, "tibial_Ti")
     ys, zs, P = notch_grid(a, **grid)

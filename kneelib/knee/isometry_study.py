@@ -42,7 +42,12 @@ ADULT_ACL_LENGTH = (26e-3, 38e-3)
 @dataclass(frozen=True)
 class StepSummary:
     """Statistics over runs per recorded step: ``steps`` (S,) ints, ``n`` (S,) runs at each step, ``mean``,
-    ``std`` (population), ``lo`` (minimum) and ``hi`` (maximum), each (S,) in the unit of the values."""
+    ``std`` (population), ``lo`` (minimum) and ``hi`` (maximum), each (S,) in the unit of the values.
+
+    >>> s = step_summary([0, 1, 0, 1], [1.0, 2.0, 3.0, 6.0])      # two runs at each of two steps
+    >>> s.n, s.std
+    (array([2, 2]), array([1., 2.]))
+    """
 
     steps: np.ndarray
     n: np.ndarray
@@ -131,7 +136,12 @@ def error_sources(registered, truth, poses, true_poses):
 @dataclass(frozen=True)
 class Spread:
     """Spread of a set of points (M, 3), m: ``centre`` (3,) their mean, ``rms`` and ``worst`` distance from it,
-    ``offset`` (M,) distance of each from ``reference`` (the centre when none was given)."""
+    ``offset`` (M,) distance of each from ``reference`` (the centre when none was given).
+
+    >>> s = optimum_spread([[0.0, 0.001, 0.0], [0.0, -0.001, 0.0]])      # two optima 2 mm apart
+    >>> s.centre + 0.0, s.worst, s.offset
+    (array([0., 0., 0.]), 0.001, array([0.001, 0.001]))
+    """
 
     centre: np.ndarray
     rms: float
@@ -157,7 +167,19 @@ def optimum_spread(points, reference=None):
 class Region:
     """The grid points of an isometry map whose change is at most ``threshold`` (m): ``n_points``, ``area`` (m²,
     grid cells), ``centre`` (2,) in Fe (y, z), ``axis`` (2,) unit long direction in (y, z) (z component >= 0),
-    ``length`` and ``width`` (m): their extent along and across that axis."""
+    ``length`` and ``width`` (m): their extent along and across that axis.
+
+    >>> from kneelib.knee.isometry import map_from_lengths
+    >>> ys, zs = np.linspace(-0.002, 0.002, 5), np.linspace(-0.01, 0.01, 11)
+    >>> Y, Z = np.meshgrid(ys, zs, indexing="ij")
+    >>> P = np.column_stack([np.zeros(Y.size), Y.ravel(), Z.ravel()])
+    >>> L = np.stack([np.zeros(Y.size), np.abs(Y.ravel())])       # a band along z: change = |y|
+    >>> r = isometric_region(map_from_lengths(ys, zs, P, L, [0, 0, 0]), 0.0015)
+    >>> r.n_points, round(r.area * 1e6, 1), r.width         # 3 columns of 11 points, 66 mm², 2 mm wide
+    (33, 66.0, 0.002)
+    >>> r.side([[0.001, 0.0], [-0.002, 0.005]])              # anterior of the axis is positive
+    array([ 0.001, -0.002])
+    """
 
     threshold: float
     n_points: int

@@ -2,7 +2,7 @@
 
 Model. With ``q = (flexion, varus, internal, medial_lateral, anterior_posterior, proximal_distal)`` the JCS
 coordinates of :mod:`kneelib.knee.jcs` and ``delta_i = q_i - passive_i(q_flexion)`` (:mod:`kneelib.knee.path`) the
-offsets of the five coupled coordinates from the passive path, the knee stores
+offsets of the five coupled coordinates from the passive path, the knee stores::
 
     V(q) = sum_i E_i(delta_i) + E_stop(q_flexion)
 

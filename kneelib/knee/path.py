@@ -5,7 +5,7 @@ the coefficients below were read in a secondary source (the project's REFERENCES
 their frames and signs are an interpretation, marked (check):
 
 =====================  ===============================================================  =================
-coordinate             polynomial in d (deg)                                           at 110°
+coordinate             polynomial in d (deg)                                            at 110°
 =====================  ===============================================================  =================
 varus (deg)            0.0791 d - 5.733e-4 d² - 7.682e-6 d³ + 5.759e-8 d⁴               ≈ 0 (peak 1.8° at 57°)
 internal (deg)         0.3695 d - 2.958e-3 d² + 7.666e-6 d³                             +15.1°

@@ -105,6 +105,13 @@ class Registration:
     R (3, 3) proper rotation; t (3,) m; method "paper" (eqs. 29-34 on the first three points) or "lstsq";
     n_points: calibration points the method used; fiducial_rms: RMS over ALL given point pairs of
     ``|R src + t - dst|`` (m), the fiducial registration error.
+
+    >>> src = np.array([[0.05, 0, 0], [0, 0, 0], [0, 0.06, 0], [0, 0, 0.07]])
+    >>> dst = src + [0.0, 0.0, 0.1]
+    >>> dst[3, 0] += 0.002                          # the 4th point digitised 2 mm off
+    >>> reg = register(src, dst, "paper")           # A, B, C only: the 4th point enters only the FRE
+    >>> reg.method, reg.n_points, round(reg.fiducial_rms, 6)     # 2 mm / sqrt(4)
+    ('paper', 3, 0.001)
     """
 
     R: np.ndarray
@@ -346,6 +353,13 @@ class SpacingStudy:
     flattens (F,); flat_paper, flat_lstsq (F, T). orders: the 6 orders (i, j, k) of the three points used as
     (A, B, C); order_paper (6,) RMS over targets of the paper method in each order. extra_pins (K, 3) or None;
     extra_lstsq (K, T): least squares on the three pins plus each extra pin.
+
+    >>> X = np.array([[0.03, 0, 0], [0, 0, 0], [0, 0.04, 0]])
+    >>> st = spacing_study(X, [[0.02, 0.02, 0.05]], 0.0, 1e-3, scales=(1.0, 2.0), flattens=(1.0, 0.1))
+    >>> st.spacing, st.paper.shape, len(st.orders)     # mean pin distance (m); (scales, targets); 3! orders
+    (array([0.04, 0.08]), (2, 1), 6)
+    >>> bool(st.flat_paper[1, 0] > 5 * st.flat_paper[0, 0])    # a flattened triangle: TRE grows several-fold
+    True
     """
 
     scales: np.ndarray
@@ -406,7 +420,15 @@ def spacing_study(fiducials, targets, sigma_src, sigma_dst, *, scales=(0.5, 0.75
 @dataclass(frozen=True)
 class TreMap:
     """RMS TRE over a plane ``origin + u e_u + v e_v``: u (n,), v (n,) m; tre {method: (n, n) [v, u]} m;
-    pins_uv (N, 2) the calibration points projected on the plane, m; origin (3,), axes (2, 3)."""
+    pins_uv (N, 2) the calibration points projected on the plane, m; origin (3,), axes (2, 3).
+
+    >>> X = np.array([[0.03, 0, 0], [0, 0, 0], [0, 0.04, 0]])
+    >>> m = tre_map(X, 0.0, 1e-3, n=5)
+    >>> m.u.shape, m.pins_uv.shape, m.origin.round(4)           # the plane through the pins' centroid
+    ((5,), (3, 2), array([0.01  , 0.0133, 0.    ]))
+    >>> sorted(m.tre)
+    ['lstsq', 'paper']
+    """
 
     u: np.ndarray
     v: np.ndarray

@@ -72,6 +72,12 @@ class JointAngles:
     ``lock_tol`` of its singularity (the outer two angles are ill-conditioned there, see the module docstring);
     ``joint`` ("shoulder", "elbow", "wrist") and ``sequence`` ("YXY", "XZY", "ZXY"). ``result["elevation"]``
     returns one angle by name.
+
+    >>> ang = angles_from_rotation("shoulder", rotation_from_angles("shoulder", np.radians([60.0, 45.0, -30.0])))
+    >>> ang.sequence, ang.names
+    ('YXY', ('plane_of_elevation', 'elevation', 'axial_rotation'))
+    >>> round(float(np.degrees(ang["elevation"])), 6), bool(ang.gimbal_lock)
+    (45.0, False)
     """
 
     joint: str

@@ -21,8 +21,8 @@ elevation, axial rotation; Y-X-Y), elbow flexion (about the humerus Z), wrist (f
 Z-X-Y). The model's elbow is a pure hinge, so pronation-supination of the forearm is the wrist's third rotation, as
 in the paper's spherical wrist. At q = 0 the arm hangs straight down with the palm forward.
 
-The paper's symbols: F (forearm point) and f = (d, e, f), H (hand point) and h = (a, b, c), q_e = |F - E|,
-q_w = |W - F|, p_w = |H - W|, r_e = |E - S| (Szigeti et al. 2020, eqs. 2-5, 16-19).
+The paper's symbols: F (forearm point) and f = (d, e, f), H (hand point) and h = (a, b, c), ``q_e = |F - E|``,
+``q_w = |W - F|``, ``p_w = |H - W|``, ``r_e = |E - S|`` (Szigeti et al. 2020, eqs. 2-5, 16-19).
 """
 
 from __future__ import annotations
@@ -50,6 +50,12 @@ class Anthropometry:
     ``upper_arm``: shoulder to elbow centre; ``forearm``: elbow to wrist centre; ``hand``: wrist centre to the
     fingertip (the reading of de Leva's hand length in the project's REFERENCES.md); ``stature`` m; ``source`` says
     where the numbers come from.
+
+    >>> a = Anthropometry("me", "male", 1.80, 0.29, 0.28, 0.19, "measured")
+    >>> round(a.upper_arm + a.forearm + a.hand, 2)      # shoulder to fingertip, m
+    0.76
+    >>> patient("tall_male").source
+    'de Leva 1996, males (stature 1741 mm), scaled by stature to 1900 mm'
     """
 
     name: str
@@ -182,6 +188,10 @@ class Orthosis:
     ``roll`` rad: where the cuff sits around the axis (0: orthosis x = segment X); ``R_OT`` (3, 3), ``p_OT`` (3,) m:
     the TCP pose in the orthosis frame. The orthosis frame's origin lies on the segment axis and its z is the distal
     axis direction, so the robot data give a point on the axis and the axis itself.
+
+    >>> fo = Orthosis("forearm", 0.15)          # a cuff 15 cm distal of the elbow centre
+    >>> fo.frame, fo.p_SegO + 0.0, fo.R_SegO[:, 2] + 0.0     # origin on the axis, z along the distal -Y
+    ('Fo', array([ 0.  , -0.15,  0.  ]), array([ 0., -1.,  0.]))
     """
 
     segment: str
@@ -309,6 +319,13 @@ class Measurements(NamedTuple):
     """Per pose i: forearm point F_i and direction f_i, hand point H_i and direction h_i, (N, d) with d = 2 or 3.
 
     A tuple in the argument order of ``reconstruct_arm``: ``reconstruct_arm(*measurements)``.
+
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")), np.zeros((2, 7)))
+    >>> meas._fields
+    ('forearm_points', 'forearm_dirs', 'hand_points', 'hand_dirs')
+    >>> meas.forearm_points.round(4) + 0.0        # hanging arm: F is q_e = 147.9 mm below the elbow
+    array([[ 0.    ,  0.    , -0.4296],
+           [ 0.    ,  0.    , -0.4296]])
     """
 
     forearm_points: np.ndarray
@@ -322,8 +339,12 @@ class ArmTruth:
     """The true arm behind a set of measurements; field names as in ``ArmReconstruction``.
 
     ``shoulder`` (d,), ``elbows``, ``wrists``, ``hands`` (N, d) m; lengths in m: ``upper_arm_length`` (r_e),
-    ``forearm_length`` (q_e + q_w), ``elbow_offset`` (q_e = |F - E|), ``wrist_offset`` (q_w = |W - F|),
-    ``hand_offset`` (p_w = |H - W|), ``hand_length``. The paper's names are properties: ``r_e, q_e, q_w, p_w``.
+    ``forearm_length`` (q_e + q_w), ``elbow_offset`` (``q_e = |F - E|``), ``wrist_offset`` (``q_w = |W - F|``),
+    ``hand_offset`` (``p_w = |H - W|``), ``hand_length``. The paper's names are properties: ``r_e, q_e, q_w, p_w``.
+
+    >>> _, truth = ideal_measurements(ArmModel(patient("average_male")), np.zeros((2, 7)))
+    >>> truth.elbows.shape, truth.r_e, round(truth.q_e + truth.q_w, 4)     # q_e + q_w is the forearm
+    ((2, 3), 0.2817, 0.2689)
     """
 
     shoulder: np.ndarray
@@ -348,8 +369,8 @@ def ideal_measurements(arm, q, orthoses=None):
 
     ``q`` (7,) or (N, 7) rad; ``orthoses`` a pair ``(forearm, hand)`` (default :func:`default_orthoses`). The TCP
     poses are computed and then mapped back through the orthoses, as the robots' data would be. Returns
-    ``(Measurements (N, 3) each, ArmTruth)``; the truth satisfies W = H - p_w h = F + q_w f, E = F - q_e f and
-    |E - S| = r_e exactly.
+    ``(Measurements (N, 3) each, ArmTruth)``; the truth satisfies ``W = H - p_w h = F + q_w f``, ``E = F - q_e f`` and
+    ``|E - S| = r_e`` exactly.
 
     >>> arm = ArmModel(patient("average_male"))
     >>> meas, truth = ideal_measurements(arm, np.zeros(7))
@@ -513,7 +534,14 @@ JOINT_RANGES = np.stack([_deg(-30, 15, -90, 5, -50, -15, -10), _deg(125, 120, 45
 
 @dataclass(frozen=True, eq=False)
 class Movement:
-    """A sampled movement: ``t`` (N,) s from 0 at ``rate`` Hz; ``q`` (N, 7) rad, or (N, 3) when ``planar``."""
+    """A sampled movement: ``t`` (N,) s from 0 at ``rate`` Hz; ``q`` (N, 7) rad, or (N, 3) when ``planar``.
+
+    >>> m = movement("reach_forward")
+    >>> m.name, m.q.shape, m.rate, float(m.t[-1])        # 4.5 s at 500 Hz
+    ('reach_forward', (2251, 7), 500.0, 4.5)
+    >>> movement("reach_forward", planar=True).q.shape
+    (2251, 3)
+    """
 
     name: str
     t: np.ndarray

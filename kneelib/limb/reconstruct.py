@@ -90,7 +90,18 @@ SAMPLE_RATE = 500.0  # Hz: the robots' output rate (Szigeti et al. 2020, sec. 4)
 
 class AmbiguousArmWarning(UserWarning):
     """Several arms fit the poses: the paper's minimal system has several real solutions and no extra pose to choose
-    between them, or (lstsq) two valleys of the sphere profile fit almost equally well (:data:`AMBIGUITY_RATIO`)."""
+    between them, or (lstsq) two valleys of the sphere profile fit almost equally well (:data:`AMBIGUITY_RATIO`).
+
+    >>> import warnings
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, patient, random_joint_angles
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(5, np.random.default_rng(0)))     # the minimal 5 poses
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     arm = reconstruct_arm(*meas, method="paper")
+    >>> [w.category.__name__ for w in caught], arm.n_solutions       # two real arms, nothing to choose with
+    (['AmbiguousArmWarning'], 2)
+    """
 
 
 @dataclass(frozen=True)
@@ -119,6 +130,15 @@ class ArmReconstruction:
     ``variance_factor``. With ``noise_correlation=None`` (independent poses) they equal ``std_errors``.
     ``status``: ``"ok"``, or (the streaming estimator) ``"ambiguous"`` / ``"weak"`` with the reason in
     ``status_reason``: the estimate is not to be trusted yet.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, patient, random_joint_angles
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(20, np.random.default_rng(0)))
+    >>> arm = reconstruct_arm(*meas)
+    >>> arm.method, arm.n_poses, arm.elbows.shape, round(arm.upper_arm_length, 4), arm.status
+    ('lstsq', 20, (20, 3), 0.2817, 'ok')
+    >>> arm.residual_rms_wrist < 1e-12                  # exact lines: both robots see the same wrist
+    True
     """
 
     shoulder: np.ndarray
@@ -992,24 +1012,32 @@ def reconstruct_arm(forearm_points, forearm_dirs, hand_points, hand_dirs, *, met
                     noise_correlation=band_correlation):
     """Shoulder, elbows, wrists and segment lengths from the robots' lines (Szigeti et al. 2020, eqs. 1-24).
 
-    Parameters
-    ----------
-    forearm_points, forearm_dirs : (N, d), d = 2 or 3: a point ``F_i`` on the forearm axis (m) and the unit forearm
+    Parameters:
+
+    ``forearm_points``, ``forearm_dirs``
+        (N, d), d = 2 or 3: a point ``F_i`` on the forearm axis (m) and the unit forearm
         direction ``f_i`` (elbow -> wrist) per arm pose, from the forearm robot's TCP frame through its orthosis.
-    hand_points, hand_dirs : (N, d): a point ``H_i`` on the hand axis (m) and the unit direction ``h_i``
+    ``hand_points``, ``hand_dirs``
+        (N, d): a point ``H_i`` on the hand axis (m) and the unit direction ``h_i``
         (wrist -> hand), from the hand robot. The shoulder centre must stay fixed over the poses.
-    method : ``"lstsq"`` (default; all poses, weighted and efficient) or ``"paper"`` (eqs. 6-9 / 16-17 on the first
+    ``method``
+        ``"lstsq"`` (default; all poses, weighted and efficient) or ``"paper"`` (eqs. 6-9 / 16-17 on the first
         pose, eqs. 4-5, 14 / 18-20, 24 on the first 4 (2-D) or 5 (3-D) poses); see the module doc.
-    sigma_p, sigma_theta : noise of the points (m) and of the directions (rad) (:mod:`kneelib.limb.uncertainty`).
+    ``sigma_p``, ``sigma_theta``
+        noise of the points (m) and of the directions (rad) (:mod:`kneelib.limb.uncertainty`).
         lstsq: their ratio sets the weights; their common scale is re-estimated from the wrist residuals (so exact
         data count as exact) for the bias corrections and the noise tests of the identifiability checks. paper:
         used as given, for the elbow check and the propagated ``std_errors``.
-    min_rcond, max_noise_fraction : thresholds of :func:`check_identifiable`.
-    q_range : (m, m) interval searched for the elbow offset ``q_e`` by the algebraic start and, lstsq, by the scan
+    ``min_rcond``, ``max_noise_fraction``
+        thresholds of :func:`check_identifiable`.
+    ``q_range``
+        (m, m) interval searched for the elbow offset ``q_e`` by the algebraic start and, lstsq, by the scan
         for valleys of the sphere profile (:func:`sphere_valleys`).
-    bias_correction : lstsq: remove the ``O(sigma²)`` bias of the weighted fit
+    ``bias_correction``
+        lstsq: remove the ``O(sigma²)`` bias of the weighted fit
         (:func:`~kneelib.limb.uncertainty.estimating_bias`), which matters from a few hundred poses on.
-    segments, sample_rate, noise_correlation : lstsq: what ``std_errors_robust`` assumes of the poses' timing and
+    ``segments``, ``sample_rate``, ``noise_correlation``
+        lstsq: what ``std_errors_robust`` assumes of the poses' timing and
         noise: ``segments`` the lengths of the consecutive recordings the poses come from (default: one), each
         sampled at ``sample_rate`` Hz, independent of each other; ``noise_correlation`` the noise's autocorrelation
         as a function of the lag in s (default the orthosis slack's,

@@ -58,20 +58,26 @@ MAX_SHOULDER_SE = 5e-3  # m: largest robust standard error of a shoulder coordin
 class StreamingArmEstimator:
     """Arm estimate from a stream of poses, O(1) time per pose (memory: the moments and the keyframes).
 
-    Parameters
-    ----------
-    dim : 2 or 3, the dimension of the lines.
-    sigma_p, sigma_theta : the noise model (m, rad) of :mod:`kneelib.limb.uncertainty`; only its shape matters for
+    Parameters:
+
+    ``dim``
+        2 or 3, the dimension of the lines.
+    ``sigma_p``, ``sigma_theta``
+        the noise model (m, rad) of :mod:`kneelib.limb.uncertainty`; only its shape matters for
         the corrections (the scale comes from the data), its size sets the identifiability check's noise test.
-    q_range : (m, m) interval searched for the elbow offset.
-    buffer_size : poses collected before they are folded into the moments.
-    sample_rate, noise_correlation, keyframe_every : for the slow-noise standard errors ``std_errors_robust`` and the
+    ``q_range``
+        (m, m) interval searched for the elbow offset.
+    ``buffer_size``
+        poses collected before they are folded into the moments.
+    ``sample_rate``, ``noise_correlation``, ``keyframe_every``
+        for the slow-noise standard errors ``std_errors_robust`` and the
         ``status`` of each estimate: every ``keyframe_every``-th pose is also kept (memory O(N / keyframe_every))
         and the sandwich covariance of :func:`~kneelib.limb.uncertainty.slow_noise_covariance` is evaluated on
         them at the estimate, with the poses sampled at ``sample_rate`` Hz and the noise autocorrelation
         ``noise_correlation`` (None: independent poses, all of the kept ones). Call :meth:`new_recording` between
         separate recordings.
-    max_shoulder_se : m; an estimate whose shoulder has a robust standard error above it gets ``status = "weak"``.
+    ``max_shoulder_se``
+        m; an estimate whose shoulder has a robust standard error above it gets ``status = "weak"``.
 
     Why the status: on a single therapy movement the shoulder is weakly determined along one direction (the elbow
     draws an arc close to a circle, whose axis the sphere barely fixes), and the unweighted streaming fit and the

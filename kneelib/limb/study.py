@@ -46,7 +46,12 @@ ERROR_NAMES = ("shoulder", "elbow_rms", "wrist_rms") + LENGTHS
 @dataclass(frozen=True)
 class Published:
     """A published accuracy figure: ``key`` (book/references.bib), what was measured ``how``, and RMS errors in m
-    (joint centres) and rad (angles); None where the source gives none."""
+    (joint centres) and rad (angles); None where the source gives none.
+
+    >>> p = PUBLISHED["bertomeu2018"]
+    >>> p.key, p.elbow, p.centre          # 21.3 mm elbow RMSE; no joint-centre figure
+    ('bertomeu2018armjoints', 0.0213, None)
+    """
 
     key: str
     how: str
@@ -183,13 +188,29 @@ def pool(measurements):
 
 
 def select(meas, rows):
-    """The lines of the poses ``rows`` (an index array or a slice)."""
+    """The lines of the poses ``rows`` (an index array or a slice).
+
+    >>> m = Measurements(*(np.arange(18.0).reshape(6, 3),) * 4)
+    >>> select(m, [0, 2]).forearm_points
+    array([[0., 1., 2.],
+           [6., 7., 8.]])
+    >>> select(m, slice(3, None)).hand_dirs.shape
+    (3, 3)
+    """
     return Measurements(*(np.asarray(a)[rows] for a in meas))
 
 
 def pool_truth(truths):
     """One :class:`~kneelib.limb.model.ArmTruth` for pooled recordings of one patient (see :func:`pool`): the
-    per-pose points concatenated, the constants of the first (they must agree)."""
+    per-pose points concatenated, the constants of the first (they must agree).
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> _, truth = ideal_measurements(ArmModel(patient("average_male")),
+    ...                               random_joint_angles(6, np.random.default_rng(0)))
+    >>> both = pool_truth([truth, truth])
+    >>> both.elbows.shape, round(both.r_e, 4)            # 12 poses, one upper arm length (m)
+    ((12, 3), 0.2817)
+    """
     first = truths[0]
     for t in truths[1:]:
         if not (np.allclose(t.shoulder, first.shoulder) and np.isclose(t.r_e, first.r_e)
@@ -200,14 +221,22 @@ def pool_truth(truths):
 
 
 def restrict(recon, rows):
-    """A reconstruction of pooled recordings restricted to the poses ``rows`` (its per-pose elbows and wrists)."""
+    """A reconstruction of pooled recordings restricted to the poses ``rows`` (its per-pose elbows and wrists).
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(6, np.random.default_rng(0)))
+    >>> arm = reconstruct_arm(*meas)
+    >>> arm.elbows.shape, restrict(arm, [1, 3]).elbows.shape
+    ((6, 3), (2, 3))
+    """
     return replace(recon, elbows=np.asarray(recon.elbows)[rows], wrists=np.asarray(recon.wrists)[rows])
 
 
 def sphere_profile(meas, q_grid):
     """How well the elbow points ``E_i(q) = F_i - q f_i`` lie on one sphere, for each trial elbow offset ``q``.
 
-    For each ``q`` of ``q_grid`` (m) an algebraic sphere fit (|E|^2 = 2 S.E + c) gives S and r; the value is the RMS
+    For each ``q`` of ``q_grid`` (m) an algebraic sphere fit (``|E|^2 = 2 S.E + c``) gives S and r; the value is the RMS
     of ``|E_i - S| - r`` (m). Its minima are the arms the lines allow (Szigeti et al. 2020, eqs 18-20, 24 with the
     wrist eliminated): exact data reach 0 at the true q_e, and a second, shallow valley elsewhere is a second arm
     that the motion can barely tell from the true one. Returns (len(q_grid),).
@@ -246,7 +275,15 @@ def profile_minima(q_grid, profile):
 
 # --------------------------------------------------------------------------- nominal values and spread
 def estimate_row(recon):
-    """The constants of a reconstruction as a dict over :data:`FIELDS` (NaN for None): shoulder (d,), lengths."""
+    """The constants of a reconstruction as a dict over :data:`FIELDS` (None for None): shoulder (d,), lengths.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(6, np.random.default_rng(0)))
+    >>> row = estimate_row(reconstruct_arm(*meas))
+    >>> row["shoulder"].shape, round(float(row["upper_arm_length"]), 4), estimate_row(None)
+    ((3,), 0.2817, None)
+    """
     if recon is None:
         return None
     return {k: np.array(getattr(recon, k), dtype=float) for k in FIELDS}
@@ -300,7 +337,14 @@ def nominal_and_spread(estimates, *, robust=False):
 @dataclass(frozen=True, eq=False)
 class MinimalStudy:
     """The paper's minimal solutions over many sets of poses: ``sets`` (K, m) pose indices, ``estimates`` dict
-    field -> (K,) or (K, d) (NaN where a set failed), ``reasons`` (K,) ("" when it worked)."""
+    field -> (K,) or (K, d) (NaN where a set failed), ``reasons`` (K,) ("" when it worked).
+
+    >>> est = {k: np.array([0.30, np.nan, 0.32]) for k in LENGTHS}
+    >>> ms = MinimalStudy(np.array([[0, 1, 2, 3, 4]] * 3), {"shoulder": np.zeros((3, 3)), **est},
+    ...                   ("", "no real root", ""))
+    >>> ms.solved, round(float(ms.nominal()["upper_arm_length"][0]), 3)
+    (array([ True, False,  True]), 0.31)
+    """
 
     sets: np.ndarray
     estimates: dict
@@ -353,7 +397,14 @@ def minimal_study(meas, n_sets, *, seed=0, n_choosers=50, **options):
 class WindowStudy:
     """Estimates over windows of a stream: ``t_start`` and ``t_end`` (K,) s, ``estimates`` dict field -> (K,) or
     (K, d) (NaN where the window did not identify the arm), ``reasons`` (K,) why not ("" when it did),
-    ``window`` s and ``step`` s."""
+    ``window`` s and ``step`` s.
+
+    >>> est = {k: np.array([0.30, 0.32]) for k in LENGTHS}
+    >>> ws = WindowStudy(np.array([0.0, 0.5]), np.array([1.0, 1.5]), {"shoulder": np.zeros((2, 3)), **est},
+    ...                  ("", ""), 1.0, 0.5)
+    >>> ws.identified, round(float(ws.nominal()["forearm_length"][0]), 3)
+    (array([ True,  True]), 0.31)
+    """
 
     t_start: np.ndarray
     t_end: np.ndarray
@@ -406,7 +457,15 @@ class RepeatStudy:
     dict over :data:`ERROR_NAMES` -> (K,) m (NaN where a recording did not identify the arm), ``std_errors`` dict
     field -> (K,) m (the standard errors the estimator reported; the shoulder's as the root of the sum of its
     three variances, to compare with the spread of its distance from the mean centre), ``std_errors_robust`` the
-    same for the slow-noise standard errors."""
+    same for the slow-noise standard errors.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> arm = ArmModel(patient("average_male"))
+    >>> rs = repeat_study(lambda seed: ideal_measurements(arm, random_joint_angles(20, np.random.default_rng(seed))),
+    ...                   [0, 1])
+    >>> rs.estimates["shoulder"].shape, rs.summary()["forearm_length"]["n"]
+    ((2, 3), 2)
+    """
 
     seeds: np.ndarray
     estimates: dict
@@ -484,7 +543,13 @@ class DesignBound:
     error of the upper arm length under slow noise; ``range_deg``: half-angle of the cone the upper arm sweeps
     (largest angle between the upper arm and its mean direction); ``weak_axis_deg``: angle between the shoulder's
     worst-determined direction (slow noise) and the axis of the elbow path (normal of its best-fitting plane), near 0
-    when the elbow draws one arc and the shoulder slides along the arc's axis; ``duration`` s."""
+    when the elbow draws one arc and the shoulder slides along the arc's axis; ``duration`` s.
+
+    >>> from kneelib.limb.model import ArmModel, movement
+    >>> b = design_bound(ArmModel(patient("average_male")), None, [movement("reach_forward").q], 1e-3, 0.0175)
+    >>> type(b).__name__, round(b.duration, 3)       # 2251 samples at 500 Hz
+    ('DesignBound', 4.502)
+    """
 
     shoulder_white: float
     shoulder_slow: float
@@ -549,6 +614,13 @@ class Settling:
     ``truth_time`` s after which every error stays within ``truth_tolerance`` m (NaN if never); ``status`` (K,)
     the estimator's verdict on each estimate ("ok", "weak", "ambiguous", "" before the first) and ``ok_time`` s
     from which it stays "ok" (NaN if it never does).
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")),
+    ...                                  random_joint_angles(30, np.random.default_rng(4)))
+    >>> s = settling_study(meas, truth, every=10, rate=500.0)
+    >>> s.n_poses, s.t                  # poses folded in, and the time of the last one (s)
+    (array([10, 20, 30]), array([0.018, 0.038, 0.058]))
     """
 
     t: np.ndarray
@@ -720,7 +792,14 @@ def _mm(x, digits=1):
 
 
 def error_table(errors):
-    """Markdown table of :func:`arm_errors` results (mm): ``errors`` dict label -> errors dict (or None: "fails")."""
+    """Markdown table of :func:`arm_errors` results (mm): ``errors`` dict label -> errors dict (or None: "fails").
+
+    >>> print(error_table({"2 mm": dict.fromkeys(ERROR_NAMES, 0.002), "elbow only": None}))
+    |  | shoulder | elbow (RMS) | wrist (RMS) | upper arm | forearm | q_e | q_w | p_w |
+    |---|---|---|---|---|---|---|---|---|
+    | 2 mm | 2.0 | 2.0 | 2.0 | 2.0 | 2.0 | 2.0 | 2.0 | 2.0 |
+    | elbow only | fails | fails | fails | fails | fails | fails | fails | fails |
+    """
     header = ["", "shoulder", "elbow (RMS)", "wrist (RMS)", "upper arm", "forearm", "q_e", "q_w", "p_w"]
     rows = []
     for label, e in errors.items():
@@ -733,7 +812,17 @@ def error_table(errors):
 
 def angle_table(results):
     """Markdown table of RMS angle errors (deg): ``results`` dict label -> :func:`angle_study` result; one cell per
-    joint with its three angles in the order of the joint's sequence."""
+    joint with its three angles in the order of the joint's sequence.
+
+    >>> from kneelib.limb.model import ArmModel, default_orthoses, ideal_measurements, random_joint_angles, tcp_poses
+    >>> arm = ArmModel(patient("average_male"))
+    >>> q = random_joint_angles(12, np.random.default_rng(6))
+    >>> tcp = tcp_poses(arm, q)
+    >>> res = angle_study(reconstruct_arm(*ideal_measurements(arm, q)[0]), tcp["forearm"][0], tcp["hand"][0],
+    ...                   default_orthoses(arm.anthropometry), arm.joint_centres(q))
+    >>> print(angle_table({"exact": res}).splitlines()[0])
+    |  | shoulder (plane of elevation, elevation, axial rotation) | elbow (flexion, adduction, pronation) | wrist (flexion, ulnar deviation, pronation) |
+    """
     first = next(iter(results.values()))
     header = [""] + [f"{j} ({', '.join(n.replace('_', ' ') for n in first[j]['true'].names)})"
                      for j in ("shoulder", "elbow", "wrist")]
@@ -747,6 +836,14 @@ def comparison_table(ours, ours_angle_rms):
 
     ``ours`` dict label -> :func:`arm_errors` result; ``ours_angle_rms`` dict label -> mean RMS angle error (rad).
     Published rows cite their key with ``{cite}``.
+
+    >>> rows = comparison_table({"cell": dict.fromkeys(ERROR_NAMES, 0.002)}, {"cell": np.radians(2.0)}).splitlines()
+    >>> len(rows)                     # header, rule, this book's row, then one per published figure
+    5
+    >>> [c.strip() for c in rows[2].strip("|").split("|")][2:]       # mm, mm, mm, deg
+    ['2.0', '2.0', 'shoulder 2.0', '2.0']
+    >>> rows[3].split(" | ")[0]          # a published row cites its source
+    '| {cite:t}`bertomeu2018armjoints`'
     """
     header = ["", "how", "elbow RMSE (mm)", "wrist RMSE (mm)", "centre (mm)", "angles (deg)"]
     deg = lambda a: "-" if a is None or not np.isfinite(a) else f"{np.degrees(a):.1f}"
@@ -801,6 +898,14 @@ def range_sweep(arm, orthoses, q_calibration, therapy, sigma_p, sigma_theta, sca
     to the ``therapy`` movements (list of (N_k, 7)). Returns a dict: ``ranges`` (deg, the upper arm's cone
     half-angle per scale), ``alone`` and ``joint`` (m, shoulder RMS bound), ``need_alone_deg`` and
     ``need_joint_deg`` (the range at which each reaches ``target`` m, interpolated in log error).
+
+    >>> from kneelib.limb.model import ArmModel, movement
+    >>> sweep = range_sweep(ArmModel(patient("average_male")), None, movement("calibration").q[::10],
+    ...                     [movement("reach_forward").q[::10]], 1e-3, 0.0175, [0.5, 1.0])
+    >>> sweep["ranges"].round()                          # deg: half the range, the whole range
+    array([27., 58.])
+    >>> bool(sweep["alone"][1] < sweep["alone"][0]), bool(sweep["joint"][0] < sweep["alone"][0])
+    (True, True)
     """
     pairs = [(design_bound(arm, orthoses, [scaled_movement(q_calibration, c)], sigma_p, sigma_theta),
               design_bound(arm, orthoses, list(therapy) + [scaled_movement(q_calibration, c)], sigma_p, sigma_theta))

@@ -200,12 +200,15 @@ def arm_crb(forearm_points, forearm_dirs, hand_points, hand_dirs, *, shoulder, u
             wrist_offset, hand_offset, sigma_p=SIGMA_P, sigma_theta=SIGMA_THETA):
     """Cramér-Rao bound of the arm's constants from N poses (Szigeti et al. 2020, eqs. 16-24 linearised).
 
-    Parameters
-    ----------
-    forearm_points, forearm_dirs, hand_points, hand_dirs : (N, d) noise-free lines of the poses (d = 2 or 3).
-    shoulder : (d,) the fixed shoulder centre (m); upper_arm_length ``r_e``, elbow_offset ``q_e``, wrist_offset
+    Parameters:
+
+    ``forearm_points``, ``forearm_dirs``, ``hand_points``, ``hand_dirs``
+        (N, d) noise-free lines of the poses (d = 2 or 3).
+    ``shoulder``
+        (d,) the fixed shoulder centre (m); upper_arm_length ``r_e``, elbow_offset ``q_e``, wrist_offset
         ``q_w``, hand_offset ``p_w`` (m), as in :class:`~kneelib.limb.reconstruct.ArmReconstruction`.
-    sigma_p, sigma_theta : noise of the points (m) and directions (rad), the module's model.
+    ``sigma_p``, ``sigma_theta``
+        noise of the points (m) and directions (rad), the module's model.
 
     Returns a dict of covariances (m²): ``hand_offset``, ``wrist_offset``, ``elbow_offset``,
     ``upper_arm_length``, ``forearm_length`` (1, 1), ``shoulder`` (d, d) and ``theta`` (d+4, d+4), the whole

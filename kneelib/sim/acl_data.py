@@ -31,7 +31,19 @@ def _fmt(x):
 
 
 def acl_rows(runs, seeds=SEEDS):
-    """Rows of ``acl_length.csv``: per run and recorded pose, the ACL's measured and true lengths (mm)."""
+    """Rows of ``acl_length.csv``: per run and recorded pose, the ACL's measured and true lengths (mm).
+
+    ``runs``: recorded runs (:func:`kneelib.sim.knee_data.load_knee_runs`), ``seeds`` their seeds. Each row
+    follows :data:`ACL_COLUMNS`: run, step, flexion (deg), then lengths in mm for each digitiser setting and
+    registration method (mid fibre) and for the AM and PL bundles.
+
+    >>> runs = load_knee_runs()
+    >>> rows = acl_rows(runs[:1], seeds=(1,))
+    >>> len(rows), len(rows[0]) == len(ACL_COLUMNS)
+    (17, True)
+    >>> [round(float(x), 2) for x in rows[0][:5]]          # run 1, step 0, 1.66 deg: measured and true mid length, mm
+    [1.0, 0.0, 1.66, 32.01, 32.2]
+    """
     scans = {name: ks.scan_specimen(d) for name, d in SETTINGS.items()}
     rows = []
     for seed, run in zip(seeds, runs):
@@ -50,7 +62,15 @@ def acl_rows(runs, seeds=SEEDS):
 
 
 def scan_rows():
-    """Rows of ``scans.csv``: every digitised point of both bones, for each digitiser setting."""
+    """Rows of ``scans.csv``: every digitised point of both bones, for each digitiser setting.
+
+    Each row follows :data:`SCAN_COLUMNS`: setting, bone, kind, name, the reading in D and the true point in the
+    bone frame (m).
+
+    >>> rows = scan_rows()
+    >>> len(rows), rows[0][:4]                             # 2 settings x 2 bones x 63 points
+    (252, ['paper', 'femur', 'surface', 'lateral condyle'])
+    """
     rows = []
     for setting, digitiser in SETTINGS.items():
         for bone, scan in ks.scan_specimen(digitiser).items():
@@ -60,7 +80,15 @@ def scan_rows():
 
 
 def point_rows(seeds=SEEDS):
-    """Rows of ``calibration_points.csv``: the robot's measurement of each bone's pins A, B, C in each run."""
+    """Rows of ``calibration_points.csv``: the robot's measurement of each bone's pins A, B, C in each run.
+
+    Each row follows :data:`POINT_COLUMNS`: run, bone, point, frame (B for the tibia, S for the femur), the
+    measured and the true position (m).
+
+    >>> rows = point_rows(seeds=(1,))
+    >>> len(rows), [r[:4] for r in rows[::3]]
+    (6, [[1, 'tibia', 'A', 'B'], [1, 'femur', 'A', 'S']])
+    """
     rows = []
     from kneelib.knee.bones import KneeSpecimen
 
@@ -89,6 +117,19 @@ def write_acl_data(out, *, fast=False, log=print, seeds=SEEDS):
 
     The runs are read from ``out`` if it holds ``run_*.csv`` files, else from the repository's ``data/knee``.
     ``fast`` is accepted for the command line's sake: this data set needs no simulation, so it is always whole.
+    ``log``: a callable that hears a line per file; ``seeds``: the runs' seeds, one per ``run_*.csv``. Returns the
+    paths written. For one run in a scratch directory:
+
+    >>> import shutil, tempfile
+    >>> import kneelib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = shutil.copy(Path(kneelib.__file__).parents[1] / "data" / "knee" / "run_01.csv", tmp)
+    ...     paths = write_acl_data(tmp, seeds=(1,), log=lambda line: None)
+    ...     lengths = load_acl_lengths(tmp)
+    >>> [p.name for p in paths]
+    ['acl_length.csv', 'scans.csv', 'calibration_points.csv', 'acl_manifest.json']
+    >>> bool(np.array_equal(lengths["measured_length_mm"], load_acl_lengths()["measured_length_mm"][:17]))
+    True
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -129,7 +170,17 @@ def _data_dir(directory):
 
 
 def load_acl_lengths(directory=None):
-    """``acl_length.csv`` as a dict of arrays (``run`` and ``step`` as ints, lengths in mm, flexion in degrees)."""
+    """``acl_length.csv`` as a dict of arrays (``run`` and ``step`` as ints, lengths in mm, flexion in degrees).
+
+    ``directory``: default the repository's ``data/knee``; the keys are :data:`ACL_COLUMNS`.
+
+    >>> d = load_acl_lengths()
+    >>> len(d["run"]), int(d["run"].max())                 # ten runs of 17 poses
+    (170, 10)
+    >>> error = np.abs(d["measured_length_mm"] - d["true_length_mm"])
+    >>> bool(error.max() < 0.5)                            # mm, the paper's digitiser: within half a millimetre
+    True
+    """
     d = _read(_data_dir(directory) / "acl_length.csv", ACL_COLUMNS, 2)
     d["run"] = np.array(d["run"], dtype=int)
     d["step"] = np.array(d["step"], dtype=int)
@@ -137,12 +188,29 @@ def load_acl_lengths(directory=None):
 
 
 def load_scans(directory=None):
-    """``scans.csv`` as a dict of columns (text columns as lists, coordinates as arrays, m)."""
+    """``scans.csv`` as a dict of columns (text columns as lists, coordinates as arrays, m).
+
+    ``directory``: default the repository's ``data/knee``; the keys are :data:`SCAN_COLUMNS`.
+
+    >>> d = load_scans()
+    >>> len(d["setting"]), sorted(set(d["kind"]))
+    (252, ['calibration', 'insertion', 'outline', 'surface'])
+    """
     return _read(_data_dir(directory) / "scans.csv", SCAN_COLUMNS, 4)
 
 
 def load_calibration_points(directory=None):
-    """``calibration_points.csv`` as a dict of columns (``run`` as ints)."""
+    """``calibration_points.csv`` as a dict of columns (``run`` as ints).
+
+    ``directory``: default the repository's ``data/knee``; the keys are :data:`POINT_COLUMNS` (positions in m).
+
+    >>> d = load_calibration_points()
+    >>> len(d["run"]), d["frame"][:4]                      # 10 runs x 2 bones x 3 pins
+    (60, ['B', 'B', 'B', 'S'])
+    >>> e = np.linalg.norm([d[c] - d["true_" + c] for c in ("x_m", "y_m", "z_m")], axis=0)
+    >>> bool(e.max() < 5e-4)                               # m: the robot's measurement of the pins
+    True
+    """
     d = _read(_data_dir(directory) / "calibration_points.csv", POINT_COLUMNS, 4)
     d["run"] = np.array(d["run"], dtype=int)
     return d

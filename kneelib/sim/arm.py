@@ -74,6 +74,15 @@ class ArmSpec:
     floor, ``flange_offset`` the distance from the wrist centre to the flange. ``dh_error`` (6, 4) or None: how this
     particular robot differs from the published table, per joint ``(delta d (m), delta a (m), delta alpha (rad),
     joint zero offset (rad))``; the controller's model is the same spec without it (:func:`nominal`).
+    Bad values raise ValueError naming the field.
+
+    >>> spec = ArmSpec(gripper_mass=2.0)
+    >>> spec.gripper_mass, spec.gripper_com, spec.base_height
+    (2.0, (0.01, -0.02, 0.06), 0.66)
+    >>> ArmSpec(gripper_mass=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: ArmSpec.gripper_mass must be a positive finite number (SI units), got 0.0
     """
 
     gripper_mass: float = 1.2
@@ -115,7 +124,16 @@ def dh_table(spec):
 
 
 def nominal(spec):
-    """The same arm as the controller models it: ``spec`` without its ``dh_error`` (the published table)."""
+    """The same arm as the controller models it: ``spec`` (an :class:`ArmSpec`) without its ``dh_error`` (the
+    published table); every other parameter is kept.
+
+    >>> real = ArmSpec(dh_error=random_dh_error(106))       # this robot, slightly off the table
+    >>> model = nominal(real)
+    >>> model.dh_error is None, model.gripper_mass == real.gripper_mass
+    (True, True)
+    >>> float(np.abs(np.array(dh_table(real)) - np.array(dh_table(model))).max()) < 1e-3   # m and rad
+    True
+    """
     from dataclasses import replace
 
     return replace(spec, dh_error=None)
@@ -152,7 +170,14 @@ def payload_truth(spec):
 class Shape:
     """A drawn primitive in its link's URDF frame: ``kind`` 'box' (size = full extents x, y, z), 'cylinder'
     (size = radius, length; axis along the shape's z) or 'sphere' (size = radius,), placed by ``xyz`` and URDF
-    ``rpy`` (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    ``rpy`` (R = Rz(yaw) Ry(pitch) Rx(roll)); sizes and positions in m, angles in rad, ``color`` RGBA in [0, 1].
+
+    >>> palm = link_shapes(ArmSpec())["gripper"][0]
+    >>> palm.name, palm.kind, palm.size, palm.xyz
+    ('palm', 'box', (0.1, 0.06, 0.04), (0, 0, 0.02))
+    >>> Shape("ball", "sphere", (0.03,)).rpy
+    (0.0, 0.0, 0.0)
+    """
 
     name: str
     kind: str
@@ -269,6 +294,18 @@ class ToolLink:
     ``parent`` is the link it is fixed to; ``xyz`` (m) and ``rpy`` (URDF roll-pitch-yaw, rad) place its URDF frame
     in the parent's frame; ``mass`` (kg), ``com`` (m, in its own frame) and ``inertia`` (principal moments, kg m²,
     about axes parallel to its frame) are its inertial parameters; ``shapes`` are :class:`Shape` drawings.
+
+    A 0.5 kg ball held 0.1 m out along the gripper's axis adds its weight to the sensor's reading:
+
+    >>> from kneelib.sim import make_world, pose_and_read
+    >>> from kneelib.sim.ft_sensor import IDEAL
+    >>> ball = ToolLink("ball", "gripper", (0.0, 0.0, 0.1), (0.0, 0.0, 0.0), 0.5, (0.0, 0.0, 0.0),
+    ...                 (1e-4, 1e-4, 1e-4), (Shape("ball", "sphere", (0.03,)),))
+    >>> with make_world() as world:
+    ...     arm = build_arm(world, sensor_model=IDEAL, tool_links=(ball,))
+    ...     r = pose_and_read(arm, np.diag([-1.0, 1.0, -1.0]), n_samples=1)
+    >>> arm.links["ball"], round(float(r.force[2]), 3)          # (1.35 + 0.5) kg x 9.81 m/s²
+    (8, 18.149)
     """
 
     name: str
@@ -313,7 +350,18 @@ def arm_urdf(spec=None, tool_links=()):
 
 
 def write_arm_urdf(path, spec=None, tool_links=()):
-    """Write :func:`arm_urdf` to ``path`` (for use outside kneelib) and return the path."""
+    """Write :func:`arm_urdf` to ``path`` (for use outside kneelib) and return the path.
+
+    ``spec``: an :class:`ArmSpec` (default ``ArmSpec()``); ``tool_links``: :class:`ToolLink` bodies on the tool
+    side. The file is UTF-8 URDF text; the link and joint names are :data:`LINK_NAMES` and :data:`JOINT_NAMES`.
+
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_arm_urdf(os.path.join(tmp, "arm.urdf"), ArmSpec(gripper_mass=2.0))
+    ...     text = open(path, encoding="utf-8").read()
+    >>> os.path.basename(path), text.count('type="revolute"'), '<mass value="2"/>' in text
+    ('arm.urdf', 6, True)
+    """
     with open(path, "w", encoding="utf-8") as f:
         f.write(arm_urdf(spec, tool_links))
     return path
@@ -324,6 +372,15 @@ class Arm:
     """The arm loaded into a world: body id, indices of the six joints, the sensor and gripper links.
 
     ``sensor`` is the :class:`kneelib.sim.ft_sensor.FTSensor` on the fixed joint between flange and sensor body.
+    ``world``: the :class:`kneelib.sim.world.World`; ``spec``: its :class:`ArmSpec`; ``body``: PyBullet body id;
+    ``joints``: the six revolute joint indices; ``links``: link name -> index (-1 for the base). Made by
+    :func:`load_arm` or :func:`build_arm`.
+
+    >>> from kneelib.sim.world import make_world
+    >>> with make_world() as world:
+    ...     arm = build_arm(world)
+    >>> arm.joints, arm.sensor_link, arm.links["gripper"], arm.links["base"]
+    ((0, 1, 2, 3, 4, 5), 6, 7, -1)
     """
 
     world: object

@@ -36,6 +36,14 @@ class SensorModel:
     independent Gaussian noise on each component of each sample; ``seed`` seeds the noise generator. The defaults
     are of the order of a 6-axis sensor of the ATI Gamma class (resolution 1/40 N and 1/800 N·m) whose offsets have
     drifted since it was last zeroed. :data:`IDEAL` has neither offset nor noise.
+
+    >>> m = SensorModel(sigma_force=0.01, seed=3)
+    >>> m.force_offset, m.sigma_force, IDEAL.force_offset
+    ((1.5, -0.8, 2.0), 0.01, (0.0, 0.0, 0.0))
+    >>> SensorModel(sigma_force=-0.1)
+    Traceback (most recent call last):
+    ...
+    ValueError: SensorModel.sigma_force must be a finite standard deviation >= 0, got -0.1
     """
 
     force_offset: tuple = (1.5, -0.8, 2.0)
@@ -61,7 +69,18 @@ IDEAL = SensorModel(force_offset=(0.0, 0.0, 0.0), torque_offset=(0.0, 0.0, 0.0),
 
 @dataclass
 class FTSensor:
-    """A sensor attached to a fixed joint of a body: where it is, its model and its noise generator."""
+    """A sensor attached to a fixed joint of a body: where it is, its model and its noise generator.
+
+    ``client``: the PyBullet client; ``body``, ``joint``: the body id and the index of the fixed sensor joint (its
+    child link's URDF frame is S); ``model``: the :class:`SensorModel`; ``rng``: the noise generator, seeded with
+    ``model.seed``. Made by :func:`attach_ft_sensor`; read with :func:`read_wrench`.
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> with make_world() as world:
+    ...     sensor = build_arm(world, sensor_model=IDEAL).sensor    # the arm's wrist sensor
+    ...     sensor.joint, sensor.model == IDEAL
+    (6, True)
+    """
 
     client: object
     body: int
@@ -76,6 +95,21 @@ def attach_ft_sensor(client, body, joint, model=None):
     ``joint`` must be a fixed joint whose child link is the first link on the tool side of the sensing plane, with
     the child's URDF frame at the sensing plane (that frame is S). Sets the world's joint-feedback mode to
     :data:`kneelib.sim.world.JOINT_FEEDBACK_MODE` (it is a global setting; :func:`read_wrench` depends on it).
+    ``model``: a :class:`SensorModel` (default: offsets and noise of a real sensor). Raises ValueError if the joint
+    is not fixed.
+
+    >>> from kneelib.sim import load_arm, make_world
+    >>> with make_world() as world:
+    ...     arm = load_arm(world)                                   # no sensor yet
+    ...     sensor = attach_ft_sensor(world.client, arm.body, arm.sensor_link, IDEAL)
+    ...     world.step(200)                                         # the servos hold the zero pose: S up
+    ...     f, m = ideal_wrench(sensor)
+    ...     attach_ft_sensor(world.client, arm.body, arm.joints[0])
+    Traceback (most recent call last):
+    ...
+    ValueError: joint 0 of body 0 is not a fixed joint; mount the sensor on a fixed joint
+    >>> f.round(2) + 0.0                                            # the tool side's weight, 1.35 kg x 9.81 m/s²
+    array([  0.  ,   0.  , -13.24])
     """
     model = SensorModel() if model is None else model
     if client.getJointInfo(body, joint)[2] != client.JOINT_FIXED:
@@ -102,7 +136,18 @@ def wrench_from_bullet(raw, R_SI):
 
 
 def sensor_pose(sensor):
-    """Pose ``(R_WS, p_WS)`` of the sensor frame S in the world (the child link's URDF frame)."""
+    """Pose ``(R_WS, p_WS)`` of the sensor frame S in the world (the child link's URDF frame).
+
+    ``sensor``: an :class:`FTSensor`; returns ``R_WS`` (3, 3) and ``p_WS`` (3,) m for the current state of the
+    simulation (PyBullet's forward kinematics).
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> from kneelib.sim.kinematics import sensor_pose_fk
+    >>> with make_world() as world:
+    ...     R_WS, p_WS = sensor_pose(build_arm(world).sensor)        # zero configuration
+    >>> p_WS.round(3), bool(np.allclose(p_WS, sensor_pose_fk(np.zeros(6))[1], atol=1e-6))
+    (array([ 0.452, -0.15 ,  1.148]), True)
+    """
     s = sensor.client.getLinkState(sensor.body, sensor.joint, computeForwardKinematics=True)
     return matrix_from_quat_xyzw(_unit(s[5])), np.array(s[4])
 
@@ -110,7 +155,18 @@ def sensor_pose(sensor):
 def ideal_wrench(sensor):
     """The true wrench of the tool side on the sensor, in S about S's origin, without offset or noise.
 
-    Read from the last simulation step; call after stepping.
+    Read from the last simulation step; call after stepping. ``sensor``: an :class:`FTSensor`; returns
+    ``(force (3,) N, torque (3,) N·m)`` in S. In a static pose this is the weight of the tool side,
+    ``R_WS^T (0, 0, -m g)``, and its moment ``c x f`` (Omrčen & Nemec 2002, eqs. 4-5).
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> from kneelib.sim.motion import move_sensor_to
+    >>> with make_world() as world:
+    ...     arm = build_arm(world)                                  # the default model has offsets and noise
+    ...     _ = move_sensor_to(arm, np.diag([-1.0, 1.0, -1.0]))     # S points down
+    ...     f, m = ideal_wrench(arm.sensor)                         # ... which the true wrench leaves out
+    >>> f.round(3) + 0.0, m.round(3) + 0.0                          # 1.35 kg along +z of S; c x f
+    (array([ 0.   ,  0.   , 13.244]), array([-0.235, -0.118,  0.   ]))
     """
     c = sensor.client
     s = c.getLinkState(sensor.body, sensor.joint, computeForwardKinematics=True)
@@ -122,7 +178,18 @@ def ideal_wrench(sensor):
 def read_wrench(sensor):
     """One sample of the sensor: true wrench + constant offset + seeded Gaussian noise, ``(force, torque)`` in S.
 
-    This is the raw reading ``F_meas, M_meas`` of Omrčen & Nemec (2002, eqs. 7-8), in N and N·m.
+    This is the raw reading ``F_meas, M_meas`` of Omrčen & Nemec (2002, eqs. 7-8), in N and N·m. ``sensor``: an
+    :class:`FTSensor`; each call draws new noise from its generator.
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> from kneelib.sim.motion import move_sensor_to
+    >>> with make_world() as world:
+    ...     arm = build_arm(world)                                  # offset (1.5, -0.8, 2.0) N, noise 0.05 N
+    ...     _ = move_sensor_to(arm, np.diag([-1.0, 1.0, -1.0]))
+    ...     f, m = read_wrench(arm.sensor)
+    ...     f_true, m_true = ideal_wrench(arm.sensor)
+    >>> (f - f_true).round(1)                                       # the offset, plus one sample of noise
+    array([ 1.5, -0.8,  2. ])
     """
     f, m = ideal_wrench(sensor)
     mod = sensor.model

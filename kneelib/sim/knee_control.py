@@ -48,6 +48,12 @@ class ControlGains:
     ``force_tol`` (N) and ``torque_tol`` (N·m): the force-minimisation phase ends when the mean compensated wrench
     of the last ``settle_cycles`` cycles is within them (or after ``max_cycles``); ``force_limit`` (N) and ``torque_limit``
     (N·m): a run stops (:class:`SafetyStop`) when the measured wrench exceeds them.
+
+    >>> g = ControlGains()
+    >>> g.period_steps * 1e-3, round(float(np.degrees(g.bend_rate)), 6)   # a 20 ms (50 Hz) cycle at 1 ms steps; deg/s
+    (0.02, 20.0)
+    >>> g.scaled(2.0).compliance                                           # twice the closed-loop gain
+    (2e-05, 2e-05, 6e-06, 0.01, 0.01, 0.06)
     """
 
     # Tuned by hand as an operator would on a first run: each about 0.2-0.3 / (the knee's slope near the path) and
@@ -73,7 +79,26 @@ class ControlGains:
 
 
 class SafetyStop(RuntimeError):
-    """A run stopped because the measured knee wrench exceeded a safety limit; the message says where and why."""
+    """A run stopped because the measured knee wrench exceeded a safety limit; the message says where and why.
+
+    Raised by :meth:`KneeController.check_safety` (a :class:`RuntimeError`). A force limit of 0.01 N stops the
+    first cycle:
+
+    >>> from kneelib.knee.bones import KneeSpecimen
+    >>> from kneelib.sim.knee_protocol import femur_payload, identify_gripper
+    >>> from kneelib.sim.knee_rig import RigSpec, build_knee_rig, run_conditions
+    >>> from kneelib.sim.knee_study import knee_in_sensor
+    >>> from kneelib.sim.world import make_world
+    >>> c, (R_SK, p_SK) = run_conditions(1), knee_in_sensor(1)
+    >>> payload = femur_payload(identify_gripper(c), KneeSpecimen(), R_SK, p_SK, RigSpec(), np.random.default_rng(0))
+    >>> with make_world() as world:
+    ...     ctl = KneeController(build_knee_rig(world, c), payload, R_SK, p_SK, ControlGains(force_limit=0.01))
+    ...     ctl.cycle()
+    Traceback (most recent call last):
+    ...
+    kneelib.sim.knee_control.SafetyStop: safety stop in the force-minimisation phase at cycle 1 (commanded
+    flexion 0.0 deg): force ... N > 0.01 N, measured in the knee frame; ...
+    """
 
 
 @dataclass
@@ -82,7 +107,34 @@ class KneeController:
 
     ``payload``: what is compensated (a :class:`kneelib.calibration.Payload`, the gripper and, if known, the femur
     segment); ``R_SK, p_SK``: the knee frame K in S; ``tare``: ``(force, torque)`` subtracted instead of the payload
-    when ``compensate`` is False. ``rng`` draws the encoder noise of the joint readings.
+    when ``compensate`` is False. ``rng`` draws the encoder noise of the joint readings. ``rig``: the
+    :class:`kneelib.sim.knee_rig.KneeRig`; ``gains``: :class:`ControlGains`; ``compensate``, ``transform``: the
+    paper's two ingredients (eqs. 21-22 and eqs. 1-3); ``free_flexion``: minimise the flexion torque too. The main
+    methods are :meth:`minimise`, :meth:`bend` and :meth:`record`; :func:`kneelib.sim.knee_protocol.run_knee_experiment`
+    runs the whole protocol.
+
+    Here K is the true knee frame and the payload the identified gripper plus the femur's estimated weight:
+
+    >>> from kneelib.knee import jcs_from_pose
+    >>> from kneelib.knee.bones import KneeSpecimen
+    >>> from kneelib.sim.knee_protocol import femur_payload, identify_gripper
+    >>> from kneelib.sim.knee_rig import RigSpec, build_knee_rig, run_conditions
+    >>> from kneelib.sim.knee_study import knee_in_sensor
+    >>> from kneelib.sim.world import make_world
+    >>> c, (R_SK, p_SK) = run_conditions(1), knee_in_sensor(1)
+    >>> payload = femur_payload(identify_gripper(c), KneeSpecimen(), R_SK, p_SK, RigSpec(), np.random.default_rng(0))
+    >>> with make_world() as world:
+    ...     rig = build_knee_rig(world, c)
+    ...     ctl = KneeController(rig, payload, R_SK, p_SK)
+    ...     n = ctl.minimise()                           # force control in five directions, flexion held
+    ...     steps = ctl.bend(np.radians(2.0))            # 2 deg at 20 deg/s
+    ...     n_after = ctl.minimise()                     # and minimise again, as after every step of the protocol
+    ...     q, f_K, m_K = ctl.record()                   # mean reading in K about the knee centre
+    ...     flexion = float(jcs_from_pose(*rig.femur_pose()).flexion)
+    >>> n, steps, round(float(np.degrees(ctl.flexion_cmd)), 6)
+    (8, 5, 2.0)
+    >>> bool(np.linalg.norm(f_K) < 0.1), round(float(np.degrees(flexion)), 1)   # N; started at 1.7 deg
+    (True, 3.7)
     """
 
     rig: object

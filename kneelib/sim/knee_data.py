@@ -32,7 +32,18 @@ def _pose_columns(R, p):
 
 
 def run_rows(run):
-    """The CSV rows (list of lists of floats) of a :class:`kneelib.sim.knee_protocol.KneeRun`."""
+    """The CSV rows of a :class:`kneelib.sim.knee_protocol.KneeRun`: an (N, 43) array, one row per recorded pose,
+    in the order of :data:`COLUMNS` (angles in degrees, poses as position in m and unit quaternion w, x, y, z with
+    w >= 0, wrenches in N and N·m, joint readings in rad).
+
+    >>> from pathlib import Path
+    >>> import kneelib
+    >>> from kneelib.sim.knee_protocol import KneeRun
+    >>> rec = read_run_csv(Path(kneelib.__file__).parents[1] / "data" / "knee" / "run_01.csv")
+    >>> rows = run_rows(KneeRun(1, **rec, wall_time=1.0, sim_time=1.0))
+    >>> rows.shape, len(COLUMNS), rows[0, :2].round(2)                 # step 0 at 1.66 deg
+    ((17, 43), 43, array([0.  , 1.66]))
+    """
     cols = np.column_stack([
         np.arange(len(run.flexion)), np.degrees(run.flexion), _pose_columns(run.R_meas, run.p_meas),
         _pose_columns(run.R_true, run.p_true), run.force, run.torque, _pose_columns(run.R_actual, run.p_actual),
@@ -41,7 +52,21 @@ def run_rows(run):
 
 
 def write_run_csv(path, run):
-    """Write one run to ``path`` with the header :data:`COLUMNS` (10 significant digits)."""
+    """Write one run to ``path`` with the header :data:`COLUMNS` (10 significant digits); returns the path.
+
+    ``run``: a :class:`kneelib.sim.knee_protocol.KneeRun` (the columns are :func:`run_rows`). Reading the file
+    back with :func:`read_run_csv` gives the run to 10 digits:
+
+    >>> import tempfile
+    >>> import kneelib
+    >>> from kneelib.sim.knee_protocol import KneeRun
+    >>> rec = read_run_csv(Path(kneelib.__file__).parents[1] / "data" / "knee" / "run_01.csv")
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_run_csv(Path(tmp) / "run_01.csv", KneeRun(1, **rec, wall_time=1.0, sim_time=1.0))
+    ...     back = read_run_csv(path)
+    >>> path.name, max(float(np.abs(back[k] - rec[k]).max()) for k in rec) < 1e-8
+    ('run_01.csv', True)
+    """
     rows = run_rows(run)
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
@@ -56,7 +81,19 @@ def write_knee_data(out, *, fast=False, log=print, seeds=SEEDS):
     """Run the experiment for each seed and write ``run_01.csv`` ..., ``gain_study.csv`` and ``manifest.json``.
 
     ``fast``: only the first poses (0 to :data:`FAST_FINAL_DEG`) and no gain study; the protocol is otherwise the
-    same, so the fast files equal the first rows of the full ones. Returns the paths written.
+    same, so the fast files equal the first rows of the full ones. Returns the paths written. ``out``: the
+    directory (made if missing); ``log``: a callable that hears one line per run; ``seeds``: the runs.
+
+    >>> import tempfile
+    >>> full = load_knee_runs()                                # the committed data/knee
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     lines = []
+    ...     paths = write_knee_data(tmp, fast=True, seeds=(1,), log=lines.append)
+    ...     short = read_run_csv(paths[0])
+    >>> [p.name for p in paths], lines[0]
+    (['run_01.csv', 'manifest.json'], '  run  1: 3 poses, ... s wall, real-time factor ...')
+    >>> all(np.array_equal(short[k], full[0][k][:3]) for k in short)   # the first rows of the committed run
+    True
     """
     from kneelib.sim.knee_protocol import FINAL_FLEXION, run_knee_experiment
 
@@ -91,7 +128,16 @@ def write_knee_data(out, *, fast=False, log=print, seeds=SEEDS):
 def read_run_csv(path):
     """One recorded run as a dict of arrays: ``flexion`` (rad), ``R_meas, p_meas, R_true, p_true, R_actual,
     p_actual``, ``force, torque`` (N, N·m, in K), ``knee_force, knee_torque``, ``flexion_cmd`` (rad), ``cycles``,
-    ``q`` (N, 6) the robot's joint readings (rad)."""
+    ``q`` (N, 6) the robot's joint readings (rad); rotations ``R_*`` (N, 3, 3), positions ``p_*`` (N, 3) m of the
+    femur in the tibia frame, wrenches (N, 3). Raises ValueError if the header is not :data:`COLUMNS`.
+
+    >>> import kneelib
+    >>> run = read_run_csv(Path(kneelib.__file__).parents[1] / "data" / "knee" / "run_01.csv")
+    >>> run["p_meas"].shape, run["R_meas"].shape, run["cycles"][:3]
+    ((17, 3), (17, 3, 3), array([11, 47, 41]))
+    >>> np.degrees(run["flexion"][[0, -1]]).round(1)            # from the start flexion to beyond 110 deg
+    array([  1.7, 112. ])
+    """
     path = Path(path)
     with open(path, newline="", encoding="utf-8") as f:
         reader = csv.reader(f)
@@ -119,7 +165,14 @@ def read_run_csv(path):
 
 
 def load_knee_runs(directory=None):
-    """All recorded runs in ``directory`` (default the repository's ``data/knee``), a list of dicts in seed order."""
+    """All recorded runs in ``directory`` (default the repository's ``data/knee``), a list of dicts in seed order.
+
+    Each dict as :func:`read_run_csv`. Raises ValueError if the directory holds no ``run_*.csv``.
+
+    >>> runs = load_knee_runs()
+    >>> len(runs), [len(r["flexion"]) for r in runs][:3]        # ten runs of 17 recorded poses
+    (10, [17, 17, 17])
+    """
     directory = Path(__file__).resolve().parents[2] / "data" / "knee" if directory is None else Path(directory)
     files = sorted(directory.glob("run_*.csv"))
     if not files:

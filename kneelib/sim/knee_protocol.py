@@ -61,12 +61,30 @@ def robot_spec():
     (:func:`kneelib.sim.arm.random_dh_error` of seed 106, the same robot in every run). Its joint readings are
     turned into poses with the published table (:func:`kneelib.sim.arm.nominal`), so the robot's own accuracy
     enters the measurement, as it did the paper's (its "measuring accuracy of the robot was better than 0.5 mm").
+    Returns an :class:`kneelib.sim.arm.ArmSpec`.
+
+    >>> spec = robot_spec()
+    >>> np.shape(spec.dh_error), float(np.abs(spec.dh_error).max()) < 1e-3       # (delta d, a, alpha, zero); m, rad
+    ((6, 4), True)
+    >>> nominal(spec).dh_error is None                                           # what the controller computes with
+    True
     """
     return ArmSpec(dh_error=random_dh_error(106))
 
 
 def identify_gripper(conditions, arm_spec=None, *, n_tilts=None):
-    """Step 1: identify the gripper's payload and the sensor offsets with the automatic procedure (eqs. 4-20)."""
+    """Step 1: identify the gripper's payload and the sensor offsets with the automatic procedure (eqs. 4-20).
+
+    ``conditions``: the run's :class:`kneelib.sim.knee_rig.RunConditions` (its sensor model and noise seed);
+    ``arm_spec``: default :func:`robot_spec`; ``n_tilts``: tilted orientations besides S down (default 6), 50
+    samples each. Runs in a world of its own (arm, sensor and gripper only) and returns the identified
+    :class:`kneelib.calibration.Payload`: mass (kg), centre of mass (m, in S), force (N) and torque (N·m) offsets.
+
+    >>> from kneelib.sim.knee_rig import run_conditions
+    >>> gripper = identify_gripper(run_conditions(1))
+    >>> round(gripper.mass, 3), gripper.com.round(3), gripper.force_offset.round(2)   # truth 1.35 kg, (1.5, -0.8, 2) N
+    (1.35, array([ 0.009, -0.018,  0.055]), array([ 1.5, -0.8,  2. ]))
+    """
     arm_spec = robot_spec() if arm_spec is None else arm_spec
     n_tilts = 6 if n_tilts is None else n_tilts  # the same in short runs, so that they repeat a full run's start
     with make_world() as world:
@@ -76,7 +94,16 @@ def identify_gripper(conditions, arm_spec=None, *, n_tilts=None):
 
 
 def pointer_poses(pivot, n, rng, cone=np.radians(30.0)):
-    """``n`` sensor orientations (pointer down, within ``cone`` of it) for pivoting the pointer about ``pivot``."""
+    """``n`` sensor orientations (n, 3, 3) (pointer down, within ``cone`` rad of it) for pivoting the pointer.
+
+    ``pivot`` (3,) m is the divot the tip rests in (the orientations do not depend on it); ``rng`` a
+    ``numpy.random.Generator``. "Down" is S's z along -z of W with x of S along x of W.
+
+    >>> from kneelib.spatial import rotation_angle
+    >>> R = pointer_poses(np.array([0.55, 0.15, 0.25]), 5, np.random.default_rng(0))
+    >>> R.shape, bool(np.all(rotation_angle(np.diag([1.0, -1.0, -1.0]) @ R) <= np.radians(30.0)))
+    ((5, 3, 3), True)
+    """
     down = np.diag([1.0, -1.0, -1.0])
     return random_rotations(n, rng, max_angle=cone, about=down)
 
@@ -93,7 +120,16 @@ def calibrate_pointer(rig=None, arm_spec=None, *, n_poses=30, cone=np.radians(40
 
     Kinematic simulation: the operator rests the tip in a divot (touch error ``rig.touch_sigma``), the robot
     reads its joints (encoder noise ``rig.joint_noise``) and reports the flange pose of its model (the published
-    table, not its true ``dh_error``). Returns a :class:`kneelib.calibration.TcpCalibration`.
+    table, not its true ``dh_error``). Returns a :class:`kneelib.calibration.TcpCalibration`. ``rig``: the
+    :class:`kneelib.sim.knee_rig.RigSpec` (true tip ``pointer_offset``, m in S); ``arm_spec``: default
+    :func:`robot_spec`; ``n_poses`` pivot poses within ``cone`` (rad) of pointing down; ``seed`` seeds the
+    orientations and errors. The divot is at (0.55, 0.15, 0.25) m in B.
+
+    >>> tcp = calibrate_pointer(n_poses=8, seed=1)
+    >>> tcp.tool_offset.round(4), tcp.pivot.round(4)                # the tip: truth (0.0015, -0.001, 0.165) m in S
+    (array([ 0.0016, -0.001 ,  0.165 ]), array([0.55, 0.15, 0.25]))
+    >>> tcp.n_poses, bool(tcp.rms_residual < 2e-4)                 # m
+    (8, True)
     """
     rig = RigSpec() if rig is None else rig
     arm_spec = robot_spec() if arm_spec is None else arm_spec
@@ -139,7 +175,14 @@ def touch_points(points_W, tcp, rig=None, arm_spec=None, *, inward=None, n_touch
 
     Each point is touched ``n_touches`` times and the touches averaged (the touch error shrinks as 1/sqrt(n)).
     ``inward`` (N, 3): the direction into the bone at each point (default: straight down). Raises ValueError naming
-    the point when no comfortable pointer orientation reaches it.
+    the point when no comfortable pointer orientation reaches it. ``tcp``: the pointer's
+    :class:`kneelib.calibration.TcpCalibration` (:func:`calibrate_pointer`); ``rig``, ``arm_spec``: as there.
+
+    >>> tcp = calibrate_pointer(n_poses=8, seed=1)
+    >>> P = np.array([[0.55, 0.1, 0.3], [0.6, -0.1, 0.3]])
+    >>> touched = touch_points(P, tcp)
+    >>> touched.shape, bool(np.linalg.norm(touched - P, axis=1).max() < 5e-4)   # within the paper's 0.5 mm
+    ((2, 3), True)
     """
     rig = RigSpec() if rig is None else rig
     arm_spec = robot_spec() if arm_spec is None else arm_spec
@@ -166,12 +209,36 @@ def touch_points(points_W, tcp, rig=None, arm_spec=None, *, inward=None, n_touch
 
 
 def tibia_frame(specimen, touched_B):
-    """Tibia frame in the base ``(R_BTi, p_BTi)`` from its three calibration points touched in B (Kabsch fit)."""
+    """Tibia frame in the base ``(R_BTi, p_BTi)`` from its three calibration points touched in B (Kabsch fit).
+
+    ``specimen``: a :class:`kneelib.knee.bones.KneeSpecimen` (its ``tibia_points`` (3, 3) m in Ti); ``touched_B``
+    (3, 3) m: the same points A, B, C measured in B. Points that are exact give the frame back exactly:
+
+    >>> from kneelib.spatial import rotation_about
+    >>> sp = KneeSpecimen()
+    >>> R_true, p_true = rotation_about([0.0, 0.0, 1.0], 0.3), np.array([0.5, 0.1, 0.3])
+    >>> R, p = tibia_frame(sp, sp.tibia_points @ R_true.T + p_true)
+    >>> bool(np.allclose(R, R_true)), p.round(12)
+    (True, array([0.5, 0.1, 0.3]))
+    """
     return register_points(np.asarray(specimen.tibia_points, dtype=float), touched_B)
 
 
 def femur_points_in_sensor(rig_obj, *, n_touches=3, seed=0):
-    """Step 4: the femur calibration points measured relative to the robot tip, (3, 3) in S (see :func:`femur_pins_in_sensor`)."""
+    """Step 4: the femur calibration points measured relative to the robot tip, (3, 3) in S (see :func:`femur_pins_in_sensor`).
+
+    ``rig_obj``: the built :class:`kneelib.sim.knee_rig.KneeRig` (its run conditions, arm, specimen and rig spec);
+    ``n_touches`` averaged per point; ``seed`` seeds the touch errors.
+
+    >>> from kneelib.sim.knee_rig import build_knee_rig, run_conditions
+    >>> from kneelib.sim.world import make_world
+    >>> with make_world() as world:
+    ...     P_S = femur_points_in_sensor(build_knee_rig(world, run_conditions(1)))
+    >>> P_S.round(3)                                          # m in S: the femur pins 9-15 cm out along z
+    array([[-0.01 , -0.086,  0.091],
+           [-0.009, -0.057,  0.145],
+           [-0.011, -0.026,  0.092]])
+    """
     return femur_pins_in_sensor(rig_obj.conditions, rig_obj.arm.spec, rig_obj.specimen, rig_obj.rig_spec,
                                 n_touches=n_touches, seed=seed)
 
@@ -182,6 +249,17 @@ def femur_pins_in_sensor(conditions, arm_spec, specimen, rig, *, n_touches=3, se
     "After the measurement cycle we had to measure the coordinates of the calibration points on the femur in the
     robot-tip coordinate system." Modelled as a pointer-like measurement with the rig's touch error per axis,
     ``n_touches`` touches averaged (the robot's own kinematic errors do not enter: a simplification).
+    ``conditions``: the run's :class:`kneelib.sim.knee_rig.RunConditions` (the grip); ``arm_spec``,
+    ``specimen``, ``rig``: the :class:`kneelib.sim.arm.ArmSpec`, :class:`kneelib.knee.bones.KneeSpecimen` and
+    :class:`kneelib.sim.knee_rig.RigSpec`; ``seed`` seeds the touch errors.
+
+    >>> from kneelib.sim.knee_rig import RigSpec, run_conditions
+    >>> sp = KneeSpecimen()
+    >>> P_S = femur_pins_in_sensor(run_conditions(1), robot_spec(), sp, RigSpec())
+    >>> _, (R_SFe, p_SFe) = true_bone_frames(1)
+    >>> error = np.linalg.norm(P_S - (sp.femur_points @ R_SFe.T + p_SFe), axis=1)
+    >>> P_S.shape, bool(error.max() < 1e-4)                  # m: the touch error 0.05 mm per axis, 3 touches
+    ((3, 3), True)
     """
     rng = np.random.default_rng([4502, seed])
     R_SG, p_SG = np.eye(3), np.array([0.0, 0.0, arm_spec.sensor_height])
@@ -191,7 +269,20 @@ def femur_pins_in_sensor(conditions, arm_spec, specimen, rig, *, n_touches=3, se
 
 
 def tibia_pins_touched(conditions, specimen, rig, arm_spec, tcp, *, seed=0):
-    """Step 2b for the tibia: its three calibration points touched with the calibrated pointer, (3, 3) in B."""
+    """Step 2b for the tibia: its three calibration points touched with the calibrated pointer, (3, 3) in B.
+
+    ``conditions``: the run's :class:`kneelib.sim.knee_rig.RunConditions` (where the tibia lies); ``specimen``,
+    ``rig``, ``arm_spec``: as :func:`femur_pins_in_sensor`; ``tcp``: the pointer's calibration
+    (:func:`calibrate_pointer`); each pin is approached radially, from outside the shaft (:func:`touch_points`).
+
+    >>> from kneelib.sim.knee_rig import RigSpec, run_conditions
+    >>> sp, tcp = KneeSpecimen(), calibrate_pointer(n_poses=8, seed=1)
+    >>> P_B = tibia_pins_touched(run_conditions(1), sp, RigSpec(), robot_spec(), tcp)
+    >>> (R_BTi, p_BTi), _ = true_bone_frames(1)
+    >>> error = np.linalg.norm(P_B - (sp.tibia_points @ R_BTi.T + p_BTi), axis=1)
+    >>> P_B.shape, bool(error.max() < 5e-4)                  # m: within the paper's 0.5 mm
+    ((3, 3), True)
+    """
     tibia_W = np.asarray(specimen.tibia_points) @ conditions.R_WTi.T + conditions.p_WTi
     radial = np.asarray(specimen.tibia_points) * [1.0, 1.0, 0.0]  # the pins stand out radially from the shaft
     inward = -(radial / np.linalg.norm(radial, axis=1, keepdims=True)) @ conditions.R_WTi.T
@@ -201,6 +292,16 @@ def tibia_pins_touched(conditions, specimen, rig, arm_spec, tcp, *, seed=0):
 def robot_calibration_points(seed, *, rig=None, arm_spec=None, specimen=None):
     """What the robot measured of the calibration points in run ``seed``: (tibia pins (3, 3) in B, femur pins (3, 3)
     in S), exactly as :func:`run_knee_experiment` measures them (same seeds; kinematics only, no motion needed).
+    ``rig``, ``arm_spec``, ``specimen``: default :class:`kneelib.sim.knee_rig.RigSpec`, :func:`robot_spec`,
+    :class:`kneelib.knee.bones.KneeSpecimen`.
+
+    >>> tibia_B, femur_S = robot_calibration_points(1)
+    >>> (R_BTi, p_BTi), (R_SFe, p_SFe) = true_bone_frames(1)
+    >>> sp = KneeSpecimen()
+    >>> e_tibia = np.linalg.norm(tibia_B - (sp.tibia_points @ R_BTi.T + p_BTi), axis=1)
+    >>> e_femur = np.linalg.norm(femur_S - (sp.femur_points @ R_SFe.T + p_SFe), axis=1)
+    >>> tibia_B.shape, femur_S.shape, bool(e_tibia.max() < 5e-4), bool(e_femur.max() < 1e-4)   # m
+    ((3, 3), (3, 3), True, True)
     """
     rig = RigSpec() if rig is None else rig
     arm_spec = robot_spec() if arm_spec is None else arm_spec
@@ -212,7 +313,15 @@ def robot_calibration_points(seed, *, rig=None, arm_spec=None, specimen=None):
 
 
 def true_bone_frames(seed, *, rig=None, arm_spec=None, specimen=None):
-    """Simulation truth of run ``seed``: the tibia in B ``(R_BTi, p_BTi)`` and the femur in S ``(R_SFe, p_SFe)``."""
+    """Simulation truth of run ``seed``: the tibia in B ``(R_BTi, p_BTi)`` and the femur in S ``(R_SFe, p_SFe)``.
+
+    Rotations (3, 3), positions (3,) m; the base B is the world W. ``rig``, ``arm_spec``, ``specimen`` as
+    :func:`robot_calibration_points`.
+
+    >>> (R_BTi, p_BTi), (R_SFe, p_SFe) = true_bone_frames(1)
+    >>> p_BTi.round(3), p_SFe.round(3)                      # the knee near (0.55, 0, 0.35) m; the femur 12 cm in S
+    (array([0.553, 0.011, 0.354]), array([-0.001, -0.121,  0.116]))
+    """
     rig = RigSpec() if rig is None else rig
     arm_spec = robot_spec() if arm_spec is None else arm_spec
     cond = run_conditions(seed, rig, KneeSpecimen() if specimen is None else specimen)
@@ -224,7 +333,18 @@ def femur_payload(gripper, specimen, R_SK, p_SK, rig, rng):
     """The compensated payload with the femur segment added: weighed mass and scanned centre, both with errors.
 
     The femur's centre of mass is known in the femur frame; the controller writes it in S through the knee frame K
-    it set up at the start (where K and the femur frame nearly coincide).
+    it set up at the start (where K and the femur frame nearly coincide). ``gripper``: the identified gripper
+    :class:`kneelib.calibration.Payload` (its offsets are kept); ``specimen``: the
+    :class:`kneelib.knee.bones.KneeSpecimen`; ``R_SK`` (3, 3), ``p_SK`` (3,) m: K in S; ``rig``: the
+    :class:`kneelib.sim.knee_rig.RigSpec` (its mass and centre errors); ``rng``: draws the errors. The combined
+    centre is the mass-weighted mean of the two, in S (kg, m).
+
+    >>> from kneelib.sim.knee_rig import RigSpec
+    >>> gripper = Payload(1.35, np.array([0.0, 0.0, 0.05]), np.zeros(3), np.zeros(3))
+    >>> p = femur_payload(gripper, KneeSpecimen(), np.eye(3), np.array([0.0, 0.0, 0.2]), RigSpec(),
+    ...                   np.random.default_rng(0))
+    >>> round(p.mass, 3), p.com.round(3) + 0.0, p.method    # 1.35 kg + the femur's 0.8 kg weighed 0.4 % heavy
+    (2.153, array([0.   , 0.   , 0.141]), 'gripper+femur estimate')
     """
     m_f = specimen.femur_mass * (1.0 + rig.femur_mass_error * rng.standard_normal())
     c_f = np.asarray(specimen.femur_com) + rig.femur_com_error * rng.standard_normal(3)
@@ -244,7 +364,18 @@ class KneeRun:
     (compensated reading in K about the knee centre: what the controller sees), ``knee_force, knee_torque`` (the
     knee's true elastic wrench on the femur, in Ti about O_Fe), ``cycles`` per step, ``q`` (N, 6) the robot's mean
     joint readings (rad) while recording. ``wall_time`` (s) and
-    ``sim_time`` (s) give the real-time factor.
+    ``sim_time`` (s) give the real-time factor. Made by :func:`run_knee_experiment`; a recorded run
+    (:func:`kneelib.sim.knee_data.read_run_csv`) carries the same arrays:
+
+    >>> from pathlib import Path
+    >>> import kneelib
+    >>> from kneelib.sim.knee_data import read_run_csv
+    >>> rec = read_run_csv(Path(kneelib.__file__).parents[1] / "data" / "knee" / "run_01.csv")
+    >>> run = KneeRun(1, **rec, wall_time=1.0, sim_time=1.0)
+    >>> len(run.flexion), run.R_meas.shape, run.q.shape
+    (17, (17, 3, 3), (17, 6))
+    >>> round(float(run.position_errors().max()) * 1e3, 2), round(float(np.degrees(run.rotation_errors().max())), 2)
+    (0.15, 0.17)
     """
 
     seed: int
@@ -291,7 +422,18 @@ def run_knee_experiment(seed, *, final=FINAL_FLEXION, step=STEP, gains=None, com
     scanned centre added to the payload) or ``"none"`` (the gripper only, as the paper describes); ``free_flexion``
     also minimises the torque about the flexion axis in the force-minimisation phase (the paper's "all
     directions"; the femur then drifts about the free axis, see :mod:`kneelib.sim.knee_control`). Raises
-    :class:`kneelib.sim.knee_control.SafetyStop` when the wrench exceeds the gains' limits.
+    :class:`kneelib.sim.knee_control.SafetyStop` when the wrench exceeds the gains' limits. ``gains``:
+    :class:`kneelib.sim.knee_control.ControlGains`; ``specimen``, ``laxity``, ``rig``, ``arm_spec``: default
+    :class:`kneelib.knee.bones.KneeSpecimen`, :class:`kneelib.knee.Laxity`,
+    :class:`kneelib.sim.knee_rig.RigSpec`, :func:`robot_spec`.
+
+    A short run, one 7 deg step (the recorded runs go to 110 deg):
+
+    >>> run = run_knee_experiment(1, final=np.radians(7.0))
+    >>> np.degrees(run.flexion_cmd).round(6), np.degrees(run.flexion).round(1)   # commanded; true (from 1.7 deg)
+    (array([0., 7.]), array([1.7, 8.7]))
+    >>> bool(run.position_errors().max() < 5e-4), round(run.payload.mass, 2)    # m; kg: 1.35 + 0.8 weighed (sigma 3 %)
+    (True, 2.1)
     """
     if femur_compensation not in ("estimate", "none"):
         raise ValueError(f"femur_compensation must be 'estimate' or 'none', got {femur_compensation!r}")

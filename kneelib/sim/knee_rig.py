@@ -54,6 +54,12 @@ class RigSpec:
     standard deviation of the robot's joint readings; ``touch_sigma`` (m): of a pointer touch (tip position error,
     each axis); ``pointer_offset`` (m, in S): the true pointer tip; ``femur_mass_error`` (relative) and
     ``femur_com_error`` (m, each axis): how well the femur segment's weight is known to the controller.
+
+    >>> rig = RigSpec()
+    >>> rig.knee_position, rig.touch_sigma, rig.pointer_offset
+    ((0.55, 0.0, 0.35), 5e-05, (0.0015, -0.001, 0.165))
+    >>> replace(rig, joint_noise=0.0).joint_noise                # a rig with perfect encoders
+    0.0
     """
 
     knee_position: tuple = KNEE_POSITION
@@ -70,7 +76,16 @@ class RigSpec:
 
 @dataclass(frozen=True)
 class RunConditions:
-    """One run's draw of everything that varies: tibia pose in W, grip, start flexion, seeds (SI units)."""
+    """One run's draw of everything that varies: tibia pose in W, grip, start flexion, seeds (SI units).
+
+    ``R_WTi`` (3, 3), ``p_WTi`` (3,) m: the tibia on the table; ``R_GFe``, ``p_GFe``: the femur in the gripper
+    frame; ``start_flexion`` (rad): the knee's flexion when the femur is gripped; ``sensor_model``: the sensor's
+    offsets and noise with the run's seed. Drawn by :func:`run_conditions`.
+
+    >>> c = run_conditions(1)
+    >>> c.seed, round(float(np.degrees(c.start_flexion)), 2), c.p_WTi.round(3), c.sensor_model.seed
+    (1, 1.66, array([0.553, 0.011, 0.354]), 1001)
+    """
 
     seed: int
     R_WTi: np.ndarray
@@ -124,7 +139,17 @@ def _small_rotation(rng, sigma):
 
 
 def femur_tool_link(specimen, R_GFe, p_GFe):
-    """The femur segment as a :class:`ToolLink` fixed to the gripper with the grip ``(R_GFe, p_GFe)``."""
+    """The femur segment as a :class:`ToolLink` fixed to the gripper with the grip ``(R_GFe, p_GFe)``.
+
+    ``specimen``: a :class:`kneelib.knee.bones.KneeSpecimen` (its femur's mass, kg, centre of mass, m, principal
+    inertia, kg m², and drawn shapes, all in the femur frame Fe); ``R_GFe`` (3, 3), ``p_GFe`` (3,) m: the femur in
+    the gripper frame G.
+
+    >>> c = run_conditions(1)                                     # run 1's grip
+    >>> femur = femur_tool_link(KneeSpecimen(), c.R_GFe, c.p_GFe)
+    >>> femur.name, femur.parent, femur.mass, len(femur.shapes)
+    ('femur', 'gripper', 0.8, 4)
+    """
     from scipy.spatial.transform import Rotation
 
     rpy = Rotation.from_matrix(R_GFe).as_euler("xyz")  # URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll), extrinsic xyz
@@ -143,6 +168,16 @@ class KneeRig:
 
     ``femur_link`` is the femur's link index on the arm body; ``knee_on`` switches the knee's wrench (off while
     nothing is attached). Use :meth:`step` instead of ``world.step``: it applies the knee's wrench every time step.
+    Built by :func:`build_knee_rig`.
+
+    >>> from kneelib.sim.world import make_world
+    >>> with make_world() as world:
+    ...     rig = build_knee_rig(world, run_conditions(1))
+    ...     rig.step(100)                                        # 0.1 s: the servos hold, the knee stays unloaded
+    ...     f, m = rig.static_knee_wrench()                      # N in Ti, N·m about O_Fe
+    ...     R_TiFe, p_TiFe = rig.femur_pose()
+    >>> rig.femur_link, bool(np.linalg.norm(f) < 1e-3), bool(np.linalg.norm(p_TiFe) < 1e-3)   # O_Fe within 1 mm of O_Ti
+    (8, True, True)
     """
 
     world: object
@@ -199,7 +234,18 @@ class KneeRig:
 
 
 def sensor_target_for_femur(R_WFe, p_WFe, conditions, arm_spec):
-    """Sensor pose ``(R_WS, p_WS)`` that puts the femur at ``(R_WFe, p_WFe)`` with the run's grip."""
+    """Sensor pose ``(R_WS, p_WS)`` that puts the femur at ``(R_WFe, p_WFe)`` with the run's grip.
+
+    ``R_WFe`` (3, 3), ``p_WFe`` (3,) m: the wanted femur pose in W; ``conditions``: the run's
+    :class:`RunConditions` (its grip ``R_GFe, p_GFe``); ``arm_spec``: the :class:`kneelib.sim.arm.ArmSpec` (the
+    gripper frame G sits ``sensor_height`` along z of S). ``X_WS = X_WFe X_GFe^-1 X_SG^-1``.
+
+    >>> c = run_conditions(1)
+    >>> R_WS, p_WS = sensor_target_for_femur(np.eye(3), np.array([0.5, 0.0, 0.4]), c, ArmSpec())
+    >>> R_WG, p_WG = R_WS, p_WS + R_WS @ [0.0, 0.0, ArmSpec().sensor_height]   # and back: S -> G -> Fe
+    >>> compose(R_WG, p_WG, c.R_GFe, c.p_GFe)[1].round(12) + 0.0
+    array([0.5, 0. , 0.4])
+    """
     R_WG, p_WG = compose(R_WFe, p_WFe, *invert(conditions.R_GFe, conditions.p_GFe))
     return R_WG, p_WG - R_WG @ np.array([0.0, 0.0, arm_spec.sensor_height])
 
@@ -208,7 +254,22 @@ def build_knee_rig(world, conditions, *, specimen=None, laxity=None, arm_spec=No
     """Load the arm with the femur in its gripper, the tibia on the table, and put the femur on the passive path.
 
     The arm starts in the configuration that puts the femur at ``conditions.start_flexion`` on the passive path
-    (with the run's grip), so the knee starts unloaded; returns a :class:`KneeRig`.
+    (with the run's grip), so the knee starts unloaded; returns a :class:`KneeRig`. ``world``: a new
+    :class:`kneelib.sim.world.World`; ``conditions``: the run's :class:`RunConditions`; ``specimen``,
+    ``laxity``, ``arm_spec``, ``rig_spec``: default :class:`kneelib.knee.bones.KneeSpecimen`,
+    :class:`kneelib.knee.Laxity`, :class:`kneelib.sim.arm.ArmSpec`, :class:`RigSpec`.
+
+    >>> from kneelib.knee import jcs_from_pose
+    >>> from kneelib.sim.world import make_world
+    >>> c = run_conditions(1)
+    >>> with make_world() as world:
+    ...     rig = build_knee_rig(world, c)
+    ...     flexion = float(jcs_from_pose(*rig.femur_pose()).flexion)
+    ...     f, m = rig.static_knee_wrench()
+    >>> round(float(np.degrees(flexion)), 3), round(float(np.degrees(c.start_flexion)), 3)   # at the start flexion
+    (1.66, 1.66)
+    >>> bool(np.linalg.norm(f) < 1e-3 and np.linalg.norm(m) < 1e-5)           # unloaded (N, N·m)
+    True
     """
     specimen = KneeSpecimen() if specimen is None else specimen
     laxity = Laxity() if laxity is None else laxity
@@ -227,5 +288,16 @@ def build_knee_rig(world, conditions, *, specimen=None, laxity=None, arm_spec=No
 
 
 def measured_joint_angles(rig, rng):
-    """The robot's joint readings: true angles plus seeded encoder noise of ``rig.rig_spec.joint_noise`` rad."""
+    """The robot's joint readings: true angles plus seeded encoder noise of ``rig.rig_spec.joint_noise`` rad.
+
+    ``rig``: a :class:`KneeRig`; ``rng``: a ``numpy.random.Generator``. Returns (6,) rad.
+
+    >>> from kneelib.sim.motion import joint_angles
+    >>> from kneelib.sim.world import make_world
+    >>> with make_world() as world:
+    ...     rig = build_knee_rig(world, run_conditions(1))
+    ...     error = measured_joint_angles(rig, np.random.default_rng(0)) - joint_angles(rig.arm)[0]
+    >>> error.shape, bool(np.abs(error).max() < 5 * rig.rig_spec.joint_noise)   # noise 1e-5 rad per joint
+    ((6,), True)
+    """
     return joint_angles(rig.arm)[0] + rig.rig_spec.joint_noise * rng.standard_normal(6)

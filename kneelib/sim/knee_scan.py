@@ -42,7 +42,16 @@ ROBOT_FRAME = {"tibia": "B", "femur": "S"}
 
 def scan_specimen(digitiser=PAPER, *, seed=SCAN_SEED, noise_seed=None, n_per_surface=25, anatomy=None,
                   specimen=None):
-    """Both bones scanned with ``digitiser``: ``{"femur": Scan, "tibia": Scan}`` (see :func:`scan_bone`)."""
+    """Both bones scanned with ``digitiser``: ``{"femur": Scan, "tibia": Scan}`` (see :func:`scan_bone`).
+
+    ``digitiser``: a :class:`kneelib.knee.digitiser.Digitiser` (default the paper's figure, 0.01 mm); ``seed``
+    picks the touched points, ``noise_seed`` the reading errors (default: from ``seed``); ``n_per_surface``: points
+    per joint surface; ``anatomy``, ``specimen``: the knee. Each scan is in its own digitiser frame D (m).
+
+    >>> scans = scan_specimen()
+    >>> sorted(scans), len(scans["femur"].kinds), scans["femur"].points("calibration").shape
+    (['femur', 'tibia'], 63, (3, 3))
+    """
     return {bone: scan_bone(bone, digitiser, anatomy=anatomy, specimen=specimen, n_per_surface=n_per_surface,
                             seed=seed, noise_seed=noise_seed) for bone in ("femur", "tibia")}
 
@@ -54,7 +63,17 @@ def _robot_points(seed):
 
 
 def robot_points(seed):
-    """The calibration points the robot measured in run ``seed``: ``{"tibia": (3, 3) in B, "femur": (3, 3) in S}``."""
+    """The calibration points the robot measured in run ``seed``: ``{"tibia": (3, 3) in B, "femur": (3, 3) in S}``.
+
+    Positions in m, pins A, B, C in rows (:func:`kneelib.sim.knee_protocol.robot_calibration_points`, cached).
+
+    >>> pts = robot_points(1)
+    >>> pts["tibia"].shape, pts["femur"].shape
+    ((3, 3), (3, 3))
+    >>> (R_BTi, p_BTi), _ = true_bone_frames(1)
+    >>> bool(np.linalg.norm(pts["tibia"].mean(0) - p_BTi) < 0.2)      # the pins are a few cm from the tibia origin
+    True
+    """
     return {k: v.copy() for k, v in _robot_points(int(seed)).items()}
 
 
@@ -64,7 +83,13 @@ def register_scan(scan, points_robot, method="paper"):
 
     ``method="paper"``: the three-point frames of eqs 29-33 and the transfer of eq 34 (in its correct form, see the
     errata); ``"lstsq"``: the least-squares fit of all calibration points. Returns a
-    :class:`kneelib.knee.registration.Registration`.
+    :class:`kneelib.knee.registration.Registration`. ``scan``: a :class:`kneelib.knee.digitiser.Scan`;
+    ``points_robot`` (3, 3) m: the same pins measured by the robot.
+
+    >>> scans, pts = scan_specimen(), robot_points(1)
+    >>> reg = register_scan(scans["tibia"], pts["tibia"])
+    >>> reg.R.shape, reg.t.round(3)                                   # D of the tibia scan in B, m
+    ((3, 3), array([0.589, 0.078, 0.66 ]))
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -79,7 +104,13 @@ def register_scan(scan, points_robot, method="paper"):
 @dataclass(frozen=True)
 class RunRegistration:
     """The scans of one run registered to the robot: ``R_BD, t_BD`` (tibia scan into B), ``R_SD, t_SD`` (femur scan
-    into S), the method, and the run's seed."""
+    into S), the method, and the run's seed. Rotations (3, 3), translations (3,) m: ``x_B = R_BD @ x_D + t_BD``.
+    Made by :func:`register_run`.
+
+    >>> reg = register_run(1, scan_specimen())
+    >>> reg.seed, reg.method, reg.R_BD.shape, reg.t_SD.shape
+    (1, 'paper', (3, 3), (3,))
+    """
 
     seed: int
     method: str
@@ -90,7 +121,16 @@ class RunRegistration:
 
 
 def register_run(seed, scans, method="paper", points=None):
-    """Register both scans to run ``seed``'s robot measurements (``points`` default :func:`robot_points`)."""
+    """Register both scans to run ``seed``'s robot measurements (``points`` default :func:`robot_points`).
+
+    ``scans``: ``{"femur": Scan, "tibia": Scan}`` from :func:`scan_specimen`; ``method``: "paper" (eqs 29-34) or
+    "lstsq"; ``points``: ``{"tibia": (3, 3) in B, "femur": (3, 3) in S}`` m. Returns a :class:`RunRegistration`.
+
+    >>> scans = scan_specimen()
+    >>> paper, lstsq = register_run(1, scans), register_run(1, scans, "lstsq")
+    >>> paper.t_BD.round(3), bool(np.linalg.norm(paper.t_BD - lstsq.t_BD) < 1e-3)   # m; the methods agree
+    (array([0.589, 0.078, 0.66 ]), True)
+    """
     points = robot_points(seed) if points is None else points
     tibia = register_scan(scans["tibia"], points["tibia"], method)
     femur = register_scan(scans["femur"], points["femur"], method)
@@ -98,13 +138,33 @@ def register_run(seed, scans, method="paper", points=None):
 
 
 def registered(scan, reg, kind, name=None):
-    """The scan's points of ``kind`` (and ``name``) in the robot frame: B for the tibia, S for the femur."""
+    """The scan's points of ``kind`` (and ``name``) in the robot frame: B for the tibia, S for the femur.
+
+    ``scan``: a :class:`kneelib.knee.digitiser.Scan`; ``reg``: a :class:`RunRegistration`; ``kind``: one of
+    :data:`kneelib.knee.digitiser.KINDS` ("surface", "insertion", "outline", "calibration"); ``name`` picks e.g.
+    the bundle "AM". Returns (M, 3) m.
+
+    >>> scans = scan_specimen()
+    >>> reg = register_run(1, scans)
+    >>> registered(scans["tibia"], reg, "insertion").round(3)          # the AM and PL centres in B, m
+    array([[0.536, 0.021, 0.345],
+           [0.534, 0.017, 0.354]])
+    """
     R, t = (reg.R_BD, reg.t_BD) if scan.bone == "tibia" else (reg.R_SD, reg.t_SD)
     return scan.points(kind, name) @ R.T + t
 
 
 def true_in_robot(seed, scan, kind, name=None):
-    """Where the same touched points truly are in the robot frame of run ``seed`` (simulation truth)."""
+    """Where the same touched points truly are in the robot frame of run ``seed`` (simulation truth).
+
+    Arguments as :func:`registered`; (M, 3) m, in B for the tibia and S for the femur.
+
+    >>> scans = scan_specimen()
+    >>> reg = register_run(1, scans)
+    >>> error = registered(scans["tibia"], reg, "insertion") - true_in_robot(1, scans["tibia"], "insertion")
+    >>> bool(np.linalg.norm(error, axis=1).max() < 3e-4)                # m: the registration's error at the ACL
+    True
+    """
     (R_BTi, p_BTi), (R_SFe, p_SFe) = true_bone_frames(seed)
     R, p = (R_BTi, p_BTi) if scan.bone == "tibia" else (R_SFe, p_SFe)
     return scan.truth(kind, name) @ R.T + p
@@ -112,14 +172,28 @@ def true_in_robot(seed, scan, kind, name=None):
 
 def registration_errors(seed, scans, reg, kind="surface"):
     """Distance (m) of every registered point of ``kind`` from its truth, per bone: ``{"femur": (M,), "tibia": (M,)}``
-    (tibia in B, femur in S)."""
+    (tibia in B, femur in S). ``seed``: the run; ``scans``: from :func:`scan_specimen`; ``reg``: a
+    :class:`RunRegistration`; ``kind`` as :func:`registered`.
+
+    >>> scans = scan_specimen()
+    >>> e = registration_errors(1, scans, register_run(1, scans))
+    >>> e["tibia"].shape, bool(e["femur"].max() < 3e-4 and e["tibia"].max() < 3e-4)   # 50 surface points, m
+    ((50,), True)
+    """
     return {bone: np.linalg.norm(registered(s, reg, kind) - true_in_robot(seed, s, kind), axis=1)
             for bone, s in scans.items()}
 
 
 def sensor_poses(q, arm_spec=None):
     """The sensor frame in B for each recorded configuration ``q`` (N, 6), from the published table:
-    ``(R_BS (N, 3, 3), p_BS (N, 3))``."""
+    ``(R_BS (N, 3, 3), p_BS (N, 3))``. ``q`` in rad; ``arm_spec`` default
+    :func:`kneelib.sim.knee_protocol.robot_spec` (its published table is used, as the robot does).
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> R, p = sensor_poses(load_knee_runs()[0]["q"])
+    >>> R.shape, p[0].round(3)                                          # m in B at the first recorded pose
+    ((17, 3, 3), array([ 0.607, -0.145,  0.385]))
+    """
     spec = nominal(robot_spec() if arm_spec is None else arm_spec)
     poses = [sensor_pose_fk(qi, spec) for qi in np.atleast_2d(q)]
     return np.array([P[0] for P in poses]), np.array([P[1] for P in poses])
@@ -127,7 +201,14 @@ def sensor_poses(q, arm_spec=None):
 
 def insertion(scan, reg, bundle):
     """The registered insertion centre (3,) of ``bundle`` on the scan's bone, in its robot frame ('mid': the
-    midpoint of the registered AM and PL centres)."""
+    midpoint of the registered AM and PL centres). ``scan``, ``reg`` as :func:`registered`; ``bundle`` one of
+    :data:`kneelib.knee.anatomy.BUNDLES`. Metres, in B for the tibia and S for the femur.
+
+    >>> scans = scan_specimen()
+    >>> reg = register_run(1, scans)
+    >>> insertion(scans["tibia"], reg, "mid").round(3)
+    array([0.535, 0.019, 0.35 ])
+    """
     if bundle not in BUNDLES:
         raise ValueError(f"bundle must be one of {BUNDLES}, got {bundle!r}")
     if bundle == "mid":
@@ -137,13 +218,32 @@ def insertion(scan, reg, bundle):
 
 def measured_lengths(run, scans, reg, bundle="mid", poses=None):
     """ACL length (m) at each recorded pose of ``run`` (a dict from :func:`kneelib.sim.knee_data.read_run_csv`) from
-    the registered scans and the robot's joint readings. ``poses``: precomputed :func:`sensor_poses`."""
+    the registered scans and the robot's joint readings. ``poses``: precomputed :func:`sensor_poses`. ``scans``,
+    ``reg`` as :func:`register_run`; ``bundle`` "AM", "PL" or "mid". Returns (N,) m.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> run, scans = load_knee_runs()[0], scan_specimen()
+    >>> L = measured_lengths(run, scans, register_run(1, scans))
+    >>> (L[[0, -1]] * 1e3).round(1)                                     # mm: the ACL shortens from 1.7 to 112 deg
+    array([32. , 24.5])
+    >>> bool(np.abs(L - true_lengths(run)).max() < 3e-4)               # within 0.3 mm of the truth
+    True
+    """
     R_BS, p_BS = sensor_poses(run["q"]) if poses is None else poses
     return ligament_length(R_BS, p_BS, insertion(scans["femur"], reg, bundle), insertion(scans["tibia"], reg, bundle))
 
 
 def true_lengths(run, bundle="mid", anatomy=None):
-    """The ACL bundle's true length (m) at the femur's actual pose in each recorded pose of ``run``."""
+    """The ACL bundle's true length (m) at the femur's actual pose in each recorded pose of ``run``.
+
+    ``run``: a recorded run (its ``R_actual, p_actual``); ``bundle`` "AM", "PL" or "mid"; ``anatomy``: default
+    :class:`kneelib.knee.anatomy.KneeAnatomy`. Returns (N,) m.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> L = true_lengths(load_knee_runs()[0])
+    >>> L.shape, (L[[0, -1]] * 1e3).round(1)                           # mm at 1.7 and 112 deg
+    ((17,), array([32.2, 24.6]))
+    """
     a = KneeAnatomy() if anatomy is None else anatomy
     return ligament_length(run["R_actual"], run["p_actual"], a.femoral_insertion(bundle), a.tibial_insertion(bundle))
 
@@ -155,6 +255,18 @@ def measured_isometry_map(run, scans, reg, *, anatomy=None, poses=None, **grid):
     at its true place on the scanned bone, D), carried into S by the registration and into B by each recorded
     configuration; the tibial end is the registered mid insertion. The map's points and ``best`` are given in Fe, so
     that they compare with the true map (:func:`kneelib.knee.isometry.isometry_map` on the actual poses).
+    ``run``, ``scans``, ``reg`` as :func:`measured_lengths`; ``grid``: keyword arguments of ``notch_grid``
+    (``n_y``, ``n_z``, ...). Returns a :class:`kneelib.knee.isometry.IsometryMap` (m).
+
+    >>> from kneelib.knee.isometry import isometry_map
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> run, scans = load_knee_runs()[0], scan_specimen()
+    >>> m = measured_isometry_map(run, scans, register_run(1, scans), n_y=5, n_z=5)
+    >>> truth = isometry_map(run["R_actual"], run["p_actual"], n_y=5, n_z=5)
+    >>> m.change.shape, m.tibial_frame, round(m.best_change * 1e3, 1)    # the best graft changes by 0.2 mm
+    ((5, 5), 'B', 0.2)
+    >>> bool(np.linalg.norm(m.best - truth.best) < 1e-4)               # the same best point as the true map, m
+    True
     """
     femur = scans["femur"]
     R_BS, p_BS = sensor_poses(run["q"]) if poses is None else poses
@@ -175,7 +287,15 @@ def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bu
     minus true; ``"registration"`` the registered insertions at the true sensor poses; ``"robot pose"`` the true
     insertions at the measured sensor poses; ``"digitiser only"`` the registration to the *true* calibration points
     (only the digitiser's error left). ``runs`` as from :func:`kneelib.sim.knee_data.load_knee_runs`, ``seeds``
-    default 1, 2, ...; ``poses`` precomputed :func:`sensor_poses` per run.
+    default 1, 2, ...; ``poses`` precomputed :func:`sensor_poses` per run. ``scans``, ``method``, ``bundle`` as
+    :func:`measured_lengths`.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> src = length_error_sources(load_knee_runs()[:2], scan_specimen())
+    >>> sorted(src), src["both"].shape                                 # 2 runs x 17 poses
+    (['both', 'digitiser only', 'registration', 'robot pose'], (2, 17))
+    >>> bool(np.abs(src["digitiser only"]).max() < np.abs(src["both"]).max())   # the digitiser alone: least
+    True
     """
     from kneelib.knee.isometry_study import error_sources, sensor_in_base
 
@@ -200,10 +320,19 @@ def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bu
 def worst_length_errors_over_scans(runs, digitiser, method="paper", *, n_scans=20, first_noise_seed=100, seeds=None,
                                    bundle="mid", poses=None):
     """Scan the specimen again ``n_scans`` times with fresh reading errors (same touched points) and return, per scan,
-    the worst |measured - true| ACL length (m) over every recorded pose of every run: (n_scans,).
+    the worst ``|measured - true|`` ACL length (m) over every recorded pose of every run: (n_scans,).
 
     One committed scan serves all ten runs, so its single draw of digitiser errors repeats in every run; this shows
-    how often a scan meets the target. ``poses``: precomputed :func:`sensor_poses` per run.
+    how often a scan meets the target. ``poses``: precomputed :func:`sensor_poses` per run. ``digitiser``: a
+    :class:`kneelib.knee.digitiser.Digitiser`; ``first_noise_seed``: the first scan's noise seed, then +1 each.
+
+    >>> from kneelib.knee.digitiser import DATA_SHEET, PAPER
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> runs = load_knee_runs()[:2]
+    >>> paper = worst_length_errors_over_scans(runs, PAPER, n_scans=3)
+    >>> sheet = worst_length_errors_over_scans(runs, DATA_SHEET, n_scans=3)
+    >>> paper.shape, bool(paper.max() < 5e-4), bool(sheet.max() > paper.max())   # m: 0.01 mm vs 0.23 mm digitiser
+    ((3,), True, True)
     """
     if int(n_scans) < 1:
         raise ValueError(f"n_scans must be at least 1, got {n_scans}")

@@ -35,7 +35,17 @@ def _get(run, name):
 
 
 def pose_errors(run):
-    """Per recorded pose: (position error (m), rotation error (rad)) of the measured femur pose vs the path."""
+    """Per recorded pose: (position error (m), rotation error (rad)) of the measured femur pose vs the path.
+
+    ``run``: a recorded run (dict of :func:`kneelib.sim.knee_data.read_run_csv`) or a
+    :class:`kneelib.sim.knee_protocol.KneeRun`; returns two (N,) arrays: the distance between the measured and the
+    true femur origin and the angle of ``R_true^T R_meas``.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> p, r = pose_errors(load_knee_runs()[0])
+    >>> p.shape, round(float(p.max()) * 1e3, 2), round(float(np.degrees(r.max())), 2)   # mm and deg
+    ((17,), 0.15, 0.17)
+    """
     p = np.linalg.norm(_get(run, "p_meas") - _get(run, "p_true"), axis=1)
     r = rotation_angle(np.swapaxes(_get(run, "R_true"), 1, 2) @ _get(run, "R_meas"))
     return p, r
@@ -46,6 +56,14 @@ def run_summary(run):
 
     ``force``/``torque``: norm of the compensated reading in K (what the controller sees); ``knee_force``/
     ``knee_torque``: of the knee's true elastic wrench; ``position``/``rotation``: of the measured pose's error.
+    Values are in N, N·m, m and rad; ``run`` as :func:`pose_errors`.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> s = run_summary(load_knee_runs()[0])
+    >>> sorted(s)
+    ['force', 'knee_force', 'knee_torque', 'position', 'rotation', 'torque']
+    >>> round(float(s["knee_force"]), 2), round(float(s["position"]) * 1e3, 2)   # N the knee carried; mm
+    (0.5, 0.15)
     """
     p, r = pose_errors(run)
     norm = lambda name: np.linalg.norm(_get(run, name), axis=1)  # noqa: E731
@@ -59,7 +77,14 @@ def summary_over_runs(runs):
     Repeatability: the runs start at slightly different flexions, so poses are compared through their errors
     against the passive path at their own flexion: for each recorded pose, the RMS over the runs of the deviation
     of each run's error (position error vector, m; rotation vector of ``R_true^T R_meas``, rad) from the runs' mean
-    error; the worst over the poses that every run recorded.
+    error; the worst over the poses that every run recorded. ``runs``: a list as :func:`pose_errors` takes; returns
+    ``{name: {"median", "worst"}}`` for each :func:`run_summary` value and the floats ``repeatability_position``
+    (m) and ``repeatability_rotation`` (rad).
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> out = summary_over_runs(load_knee_runs())                 # the ten recorded runs
+    >>> round(out["position"]["worst"] * 1e3, 2), round(out["repeatability_position"] * 1e3, 2)   # mm
+    (0.42, 0.12)
     """
     from scipy.spatial.transform import Rotation
 
@@ -80,7 +105,15 @@ GAIN_FACTORS = (0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 4.0)
 
 @dataclass(frozen=True)
 class GainPoint:
-    """One point of the gain study: configuration, gain factor, worst knee force (N) and torque (N·m), or unstable."""
+    """One point of the gain study: configuration, gain factor, worst knee force (N) and torque (N·m), or unstable.
+
+    ``configuration``: a key of :data:`CONFIGURATIONS`; ``gain``: the factor on the compliance; ``stable``: False
+    when the run stopped at a safety limit (then the wrenches are NaN and ``message`` says where it stopped).
+
+    >>> p = GainPoint("compensated, knee frame", 1.0, 0.46, 0.02, True)
+    >>> p.stable, p.message
+    (True, '')
+    """
 
     configuration: str
     gain: float
@@ -94,7 +127,17 @@ def gain_study(gains=GAIN_FACTORS, configurations=None, *, seed=1, final=np.radi
     """Worst true knee wrench of a short run (0 to ``final``) for each configuration and gain factor.
 
     Each minimisation phase gets at most ``max_cycles`` cycles, so that a low gain shows as a large error and not
-    as a long run. Returns a list of :class:`GainPoint`.
+    as a long run. Returns a list of :class:`GainPoint`. ``gains``: factors on the compliance of
+    :class:`kneelib.sim.knee_control.ControlGains`; ``configurations``: name -> switches of
+    :func:`kneelib.sim.knee_protocol.run_knee_experiment` (default :data:`CONFIGURATIONS`, all four); ``seed``:
+    the run; ``final`` (rad). A one-point study with a shorter run:
+
+    >>> config = {"compensated, knee frame": CONFIGURATIONS["compensated, knee frame"]}
+    >>> points = gain_study((1.0,), config, final=np.radians(7.0), max_cycles=20)
+    >>> [(p.configuration, p.gain, p.stable) for p in points]
+    [('compensated, knee frame', 1.0, True)]
+    >>> bool(points[0].knee_force < 1.0)                          # N: the worst wrench the knee carried
+    True
     """
     from dataclasses import replace
 
@@ -120,7 +163,20 @@ GAIN_COLUMNS = ("configuration", "gain", "knee_force_N", "knee_torque_Nm", "stab
 
 
 def write_gain_study(path, points):
-    """Write :func:`gain_study` results to a CSV file with :data:`GAIN_COLUMNS`."""
+    """Write :func:`gain_study` results (a list of :class:`GainPoint`) to a CSV file with :data:`GAIN_COLUMNS`.
+
+    Forces and torques keep 6 significant digits, NaN for a stopped run; the message keeps where the run stopped,
+    not the advice. Returns the path.
+
+    >>> import tempfile
+    >>> points = [GainPoint("compensated, knee frame", 1.0, 0.460521, 0.0201, True),
+    ...           GainPoint("compensated, knee frame", 4.0, np.nan, np.nan, False, "safety stop at cycle 3: lower")]
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_gain_study(Path(tmp) / "gain_study.csv", points)
+    ...     back = read_gain_study(path)
+    >>> back[0] == points[0], back[1].stable, back[1].message
+    (True, False, 'safety stop at cycle 3')
+    """
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(GAIN_COLUMNS)
@@ -131,7 +187,15 @@ def write_gain_study(path, points):
 
 
 def read_gain_study(path):
-    """Read a gain-study CSV back into a list of :class:`GainPoint`."""
+    """Read a gain-study CSV (``path``, written by :func:`write_gain_study`) back into a list of :class:`GainPoint`.
+
+    >>> import kneelib
+    >>> points = read_gain_study(Path(kneelib.__file__).parents[1] / "data" / "knee" / "gain_study.csv")
+    >>> len(points), sum(p.stable for p in points)               # 4 configurations x 7 gains
+    (28, 12)
+    >>> [p.gain for p in points if p.configuration == "compensated, knee frame" and p.stable]
+    [0.1, 0.3, 1.0, 2.0]
+    """
     with open(path, newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     return [GainPoint(r["configuration"], float(r["gain"]), float(r["knee_force_N"]), float(r["knee_torque_Nm"]),
@@ -170,7 +234,7 @@ def stiffness_about(K, r):
     ``K`` (6, 6): stiffness for twists and wrenches about the femur origin O (:func:`kneelib.knee.knee_stiffness`);
     ``r`` (3,) m: ``O - C``, from the new reference point C to O, in the same axes. A rotation about C moves O by
     ``w x r``, and a force at O has the torque ``r x f`` about C (eqs. 1-2): a translational stiffness k_t seen
-    about a point at distance |r| adds about ``k_t |r|²`` to the rotational stiffness.
+    about a point at distance ``|r|`` adds about ``k_t |r|²`` to the rotational stiffness.
 
     >>> K = np.diag([1000.0, 0, 0, 0, 0, 0])               # a 1000 N/m spring along x at O
     >>> float(stiffness_about(K, [0.0, 0.1, 0.0])[5, 5])   # turning about z at 0.1 m: 1000 * 0.1**2
@@ -287,7 +351,18 @@ def coordinate_errors(runs):
 
 
 def step_axes(run, which="meas"):
-    """Finite helical axes of the steps between a run's recorded poses (:func:`kneelib.knee.step_helical_axes`)."""
+    """Finite helical axes of the steps between a run's recorded poses (:func:`kneelib.knee.step_helical_axes`).
+
+    ``run`` as :func:`pose_errors`; ``which``: "meas", "true" or "actual" poses. Returns a
+    :class:`kneelib.knee.helical.HelicalAxis` of the N-1 steps (angle in rad, axis direction and point in Ti).
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> h = step_axes(load_knee_runs()[0])
+    >>> np.degrees(h.angle).round(1)[[0, 1, -2, -1]]               # about 7 deg a step, the last one to 112 deg
+    array([7.4, 7.3, 7. , 5. ])
+    >>> bool(np.all(h.direction[:, 0] > 0.9))                      # about the flexion axis x of Ti
+    True
+    """
     from kneelib.knee import step_helical_axes
 
     return step_helical_axes(_get(run, f"R_{which}"), _get(run, f"p_{which}"))

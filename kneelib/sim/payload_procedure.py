@@ -63,7 +63,16 @@ def validation_orientations(n, seed=1, max_angle=np.radians(45.0)):
 
 
 def default_samples():
-    """Sensor samples averaged per pose: 100, or 20 when ``KNEELIB_FAST=1``."""
+    """Sensor samples averaged per pose: 100, or 20 when ``KNEELIB_FAST=1``.
+
+    >>> from unittest import mock
+    >>> with mock.patch.dict("os.environ", {"KNEELIB_FAST": "0"}):
+    ...     full = default_samples()
+    >>> with mock.patch.dict("os.environ", {"KNEELIB_FAST": "1"}):
+    ...     short = default_samples()
+    >>> full, short
+    (100, 20)
+    """
     return 20 if fast_mode() else 100
 
 
@@ -75,6 +84,14 @@ class PayloadRun:
     ``readings``: the :class:`kneelib.sim.motion.StaticReading` of each pose; ``payload``: the identified
     :class:`kneelib.calibration.Payload`; ``true_mass`` (kg) and ``true_com`` (m, in S): the model's truth;
     ``sigma_force``, ``sigma_torque``: the noise of one averaged reading (sensor sigma / sqrt(samples)).
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> with make_world() as world:
+    ...     run = run_payload_procedure(build_arm(world), n_samples=20)    # 9 poses, a real sensor's noise
+    >>> run.R_WS.shape, run.force.shape, len(run.readings)
+    ((9, 3, 3), (9, 3), 9)
+    >>> round(float(run.sigma_force), 4), round(run.payload.mass, 3), round(run.true_mass, 3)   # sigma 0.05 / sqrt(20)
+    (0.0112, 1.349, 1.35)
     """
 
     R_WS: np.ndarray
@@ -89,7 +106,20 @@ class PayloadRun:
 
 
 def read_orientations(arm, orientations, *, p_WS=None, n_samples=None):
-    """Visit each orientation (N, 3, 3), settle, and read; returns a tuple of StaticReading."""
+    """Visit each orientation (N, 3, 3), settle, and read; returns a tuple of StaticReading.
+
+    ``arm`` from :func:`kneelib.sim.build_arm`; ``p_WS`` (3,) m where S stays (default the home position);
+    ``n_samples`` averaged per pose (default :func:`default_samples`).
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> from kneelib.sim.ft_sensor import IDEAL
+    >>> with make_world() as world:
+    ...     readings = read_orientations(build_arm(world, sensor_model=IDEAL), paper_orientations(), n_samples=1)
+    >>> np.array([r.force for r in readings]).round(3) + 0.0   # 13.244 N, tilted 60 deg about x, then about y
+    array([[  0.   ,   0.   ,  13.244],
+           [  0.   , -11.469,   6.622],
+           [-11.469,   0.   ,   6.622]])
+    """
     n_samples = default_samples() if n_samples is None else n_samples
     return tuple(pose_and_read(arm, R, p_WS, n_samples) for R in np.asarray(orientations, dtype=float))
 
@@ -129,6 +159,14 @@ def compensated_readings(arm, payload, orientations, *, p_WS=None, n_samples=Non
     Visits ``orientations`` (N, 3, 3), reads the sensor and compensates with ``payload``. Returns
     ``(readings, force, torque)``: the StaticReadings and the compensated (N, 3) force (N) and torque (N·m) in S,
     which for the unloaded gripper should be zero up to the noise.
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> with make_world() as world:
+    ...     arm = build_arm(world)                      # offsets (1.5, -0.8, 2.0) N, noise 0.05 N per sample
+    ...     run = run_payload_procedure(arm, n_samples=20)
+    ...     _, f, m = compensated_readings(arm, run.payload, validation_orientations(3), n_samples=20)
+    >>> f.shape, bool(np.abs(f).max() < 0.02), bool(np.abs(m).max() < 0.002)   # N and N·m, near the noise
+    ((3, 3), True, True)
     """
     readings = read_orientations(arm, orientations, p_WS=p_WS, n_samples=n_samples)
     R = np.array([r.R_WS for r in readings])

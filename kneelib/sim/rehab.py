@@ -71,7 +71,17 @@ def cell_orthoses(anthropometry):
 @dataclass(frozen=True, eq=False)
 class Mount:
     """A robot in the cell: its spec, base pose ``(R_WB, p_WB)`` in W, and the configuration ``q_home`` (6,) rad
-    from which it first reaches for its cuff (which picks the arm's branch: elbow up, wrist not flipped, ...)."""
+    from which it first reaches for its cuff (which picks the arm's branch: elbow up, wrist not flipped, ...).
+    Shapes are checked on construction (ValueError naming the field).
+
+    >>> m = DEFAULT_LAYOUT.forearm                           # the UR5e on its pedestal
+    >>> m.spec.name, m.p_WB, m.q_home.shape
+    ('ur5e', array([ 0.11, -0.61,  0.72]), (6,))
+    >>> Mount(robots.UR5E, np.eye(3), [0.0, 0.5], np.zeros(6))
+    Traceback (most recent call last):
+    ...
+    ValueError: p_WB must have shape (..., 3), got (2,); pass 3-vectors on the last axis
+    """
 
     spec: robots.RobotSpec
     R_WB: np.ndarray
@@ -92,7 +102,14 @@ def _yaw(deg, inverted=False):
 @dataclass(frozen=True, eq=False)
 class CellLayout:
     """Where everything stands: the shoulder centre ``shoulder`` (3,) m in W of a patient of
-    :data:`REFERENCE_STATURE`, and the two robots (:class:`Mount`), ``forearm`` (UR5e) and ``hand`` (IRB140)."""
+    :data:`REFERENCE_STATURE`, and the two robots (:class:`Mount`), ``forearm`` (UR5e) and ``hand`` (IRB140).
+    ``mount(key)`` gives the robot holding the ``"forearm"`` or ``"hand"`` cuff. The cell's is :data:`DEFAULT_LAYOUT`.
+
+    >>> DEFAULT_LAYOUT.shoulder, DEFAULT_LAYOUT.mount("hand").spec.name
+    (array([0.  , 0.  , 1.05]), 'irb140')
+    >>> DEFAULT_LAYOUT.mount("hand").p_WB                     # hanging from the overhead frame, m
+    array([ 0.05, -0.42,  1.7 ])
+    """
 
     shoulder: np.ndarray
     forearm: Mount
@@ -129,6 +146,15 @@ class NoiseModel:
     ``repeatability_scale``: multiple of each robot's data-sheet repeatability (1: as specified, 0: none);
     ``slack_translation`` (m) and ``slack_rotation`` (rad): RMS magnitudes of each cuff's rigid motion on its
     segment; ``slack_band`` (Hz): frequency range of that motion; ``n_sines``: sinusoids per component.
+    :data:`IDEAL` has no error at all.
+
+    >>> n = NoiseModel()
+    >>> n.slack_translation, round(float(np.degrees(n.slack_rotation)), 6), n.slack_band   # m, deg, Hz
+    (0.0015, 1.5, (0.05, 0.5))
+    >>> NoiseModel(slack_translation=-1e-3)
+    Traceback (most recent call last):
+    ...
+    ValueError: NoiseModel.slack_translation must be finite and >= 0 (SI units), got -0.001
     """
 
     repeatability_scale: float = 1.0
@@ -196,6 +222,16 @@ def orthosis_targets(arm, q, orthoses, slack=None):
     moved on their segments by ``slack`` (a dict key -> (R (N,3,3), p (N,3)) in the orthosis frames, or None).
 
     Returns ``{"forearm": (R_WT, p_WT), "hand": (R_WT, p_WT)}`` (N, 3, 3), (N, 3): the true TCP poses.
+    ``arm``: a :class:`kneelib.limb.model.ArmModel` (positions in m, angles in rad).
+
+    >>> a = patient("average_male")
+    >>> arm = ArmModel(a, p_WSh=DEFAULT_LAYOUT.shoulder_for(a))
+    >>> q = movement("reach_forward").q[:50]                  # the first 0.1 s at 500 Hz
+    >>> targets = orthosis_targets(arm, q, cell_orthoses(a))
+    >>> targets["forearm"][0].shape, targets["hand"][1].shape
+    ((50, 3, 3), (50, 3))
+    >>> targets["forearm"][1][0].round(3)                     # the UR5e's TCP at the start, m in W
+    array([ 0.25 , -0.05 ,  0.856])
     """
     fk = arm.joint_centres(q)
     segment = {"forearm": (fk["R_WFa"], fk["elbow"]), "hand": (fk["R_WHn"], fk["wrist"])}
@@ -214,6 +250,21 @@ def follow(mount, R_WT, p_WT, t, *, what="", tol=1e-9):
     Starts from ``mount.q_home`` and tracks continuously (:func:`kneelib.sim.robots.track`). Raises ValueError
     naming the robot and the first time at which a target is out of reach (within the joint limits) or would need a
     joint faster than the data sheet allows; ``what`` (e.g. the patient and movement) goes into the message.
+    ``mount``: a :class:`Mount`; ``R_WT`` (N, 3, 3), ``p_WT`` (N, 3) m; ``t`` (N,) s; ``tol`` (m and rad) the
+    largest pose error accepted.
+
+    >>> a = patient("average_male")
+    >>> m = movement("reach_forward")
+    >>> arm = ArmModel(a, p_WSh=DEFAULT_LAYOUT.shoulder_for(a))
+    >>> R, p = orthosis_targets(arm, m.q[:50], cell_orthoses(a))["forearm"]
+    >>> q = follow(DEFAULT_LAYOUT.forearm, R, p, m.t[:50])
+    >>> mount = DEFAULT_LAYOUT.forearm
+    >>> q.shape, bool(np.abs(robots.tcp_pose(mount.spec, q, mount.R_WB, mount.p_WB)[1] - p).max() < 1e-9)
+    ((50, 6), True)
+    >>> follow(mount, R, p + [2.0, 0.0, 0.0], m.t[:50])        # two metres away
+    Traceback (most recent call last):
+    ...
+    ValueError: ur5e cannot reach its orthosis at t = 0.000 s: the closest pose within the joint limits misses by ...
     """
     spec, name = mount.spec, mount.spec.name
     q0, e0 = robots.inverse_kinematics(spec, R_WT[0], p_WT[0], mount.q_home, mount.R_WB, mount.p_WB, tol=tol * 1e-2)
@@ -246,6 +297,12 @@ class Stream:
     ``hand`` (fingertip) point (N, 3) m. Simulated streams also carry the true joint angles of the arm ``q_arm``
     (N, 7) and of the robots ``q_robots`` (dict key -> (N, 6)), ``seed`` and ``wall_time`` (s); a stream read
     from CSV has None there.
+
+    >>> s = load_stream("average_male", "reach_forward")      # the committed stream
+    >>> s.patient, s.movement, len(s.t), s.t[:3]
+    ('average_male', 'reach_forward', 2251, array([0.   , 0.002, 0.004]))
+    >>> s.tcp("hand")[0].shape, s.measurements().hand_points.shape, s.q_arm is None
+    ((2251, 3, 3), (2251, 3), True)
     """
 
     patient: str
@@ -287,6 +344,14 @@ def stream_seeds(seed, patient_name, movement_name):
     """Four independent generators (slack forearm, slack hand, joints UR5e, joints IRB140) for one stream.
 
     Derived from ``seed`` and the names (not list positions), so adding a stream leaves the others unchanged.
+    Returns a list of four ``numpy.random.Generator``.
+
+    >>> a = stream_seeds(2020, "average_male", "reach_forward")
+    >>> b = stream_seeds(2020, "average_male", "reach_forward")
+    >>> len(a), a[0].standard_normal() == b[0].standard_normal()           # the same names: the same draws
+    (4, True)
+    >>> stream_seeds(2020, "small_female", "reach_forward")[0].standard_normal() == a[0].standard_normal()
+    False
     """
     ss = np.random.SeedSequence([int(seed), zlib.crc32(patient_name.encode()), zlib.crc32(movement_name.encode())])
     return [np.random.default_rng(s) for s in ss.spawn(4)]
@@ -396,7 +461,15 @@ def csv_columns():
 
 
 def stream_table(stream):
-    """The stream as an (N, 27) array in the order of :func:`csv_columns`."""
+    """The stream as an (N, 27) array in the order of :func:`csv_columns`.
+
+    Time (s), each robot's TCP position (m) and unit quaternion (w, x, y, z), then the true shoulder, elbow, wrist
+    and hand points (m). ``stream``: a :class:`Stream`.
+
+    >>> table = stream_table(load_stream("average_male", "reach_forward"))
+    >>> table.shape, len(csv_columns())
+    ((2251, 27), 27)
+    """
     blocks = [stream.t[:, None]]
     for key in ROBOT_COLUMNS:
         R, p = stream.tcp(key)
@@ -407,7 +480,17 @@ def stream_table(stream):
 
 def write_stream_csv(stream, path):
     """Write ``stream`` to ``path`` as CSV: time 1 ms, positions 1 um, quaternion components 1e-8 (far below the
-    noise: robot repeatability about 8 um per axis, slack about 1 mm)."""
+    noise: robot repeatability about 8 um per axis, slack about 1 mm). Returns ``path``; name the file
+    ``<patient>_<movement>.csv`` (:func:`stream_name`) so that :func:`read_stream_csv` can read it back.
+
+    >>> import tempfile
+    >>> s = load_stream("average_male", "reach_forward")
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_stream_csv(s, Path(tmp) / (stream_name(s.patient, s.movement) + ".csv"))
+    ...     back = read_stream_csv(path)
+    >>> bool(np.array_equal(back.p_WT_hand, s.p_WT_hand)), bool(np.abs(back.R_WT_hand - s.R_WT_hand).max() < 1e-7)
+    (True, True)
+    """
     fmt = ["%.3f"] + (["%.6f"] * 3 + ["%.8f"] * 4) * 2 + ["%.6f"] * 3 * len(POINTS)
     table = stream_table(stream)
     table[np.abs(table) < 5e-9] = 0.0  # no "-0.00000000"
@@ -416,7 +499,11 @@ def write_stream_csv(stream, path):
 
 
 def stream_name(patient_name, movement_name):
-    """File stem of a stream: ``<patient>_<movement>``, e.g. ``average_male_reach_forward``."""
+    """File stem of a stream: ``<patient>_<movement>``, e.g. ``average_male_reach_forward``.
+
+    >>> stream_name("small_female", "hand_to_mouth")
+    'small_female_hand_to_mouth'
+    """
     return f"{patient_name}_{movement_name}"
 
 
@@ -440,7 +527,12 @@ def load_stream(patient_name, movement_name, data_dir=None):
 def read_stream_csv(path, layout=DEFAULT_LAYOUT):
     """Read a stream CSV written by :func:`write_stream_csv` back into a :class:`Stream` (no joint angles).
 
-    The patient and movement come from the file name ``<patient>_<movement>.csv``.
+    The patient and movement come from the file name ``<patient>_<movement>.csv``. ``layout``: the
+    :class:`CellLayout` the stream was recorded in. Raises ValueError for other columns or an unknown movement.
+
+    >>> s = read_stream_csv(ARM_DATA_DIR / "small_female_side_reach.csv")
+    >>> s.patient, s.movement, s.p_WT_forearm.shape, s.seed is None
+    ('small_female', 'side_reach', (2251, 3), True)
     """
     path = Path(path)
     with open(path, encoding="utf-8") as f:
@@ -472,7 +564,17 @@ def _rounded(x, digits=9):
 
 
 def manifest(streams, seed, noise, layout=DEFAULT_LAYOUT):
-    """The data set's description (JSON-ready dict): seed, rate, noise, robots, per-stream patient and truth."""
+    """The data set's description (JSON-ready dict): seed, rate, noise, robots, per-stream patient and truth.
+
+    ``streams``: the streams written (:class:`Stream`); ``seed``: their seed; ``noise``: the :class:`NoiseModel`;
+    ``layout``: the :class:`CellLayout`. SI units, named in the keys.
+
+    >>> m = manifest([load_stream("average_male", "reach_forward")], SEED, NoiseModel())
+    >>> sorted(m), m["rate_hz"], m["streams"][0]["samples"]
+    (['generator', 'noise', 'rate_hz', 'robots', 'seed', 'streams'], 500.0, 2251)
+    >>> m["robots"]["forearm"]["robot"], m["robots"]["forearm"]["joint_sigma_rad"]   # repeatability as joint noise
+    ('ur5e', 1.5171662e-05)
+    """
     robots_info = {}
     for key, name in ROBOT_COLUMNS.items():
         m = layout.mount(key)
@@ -506,6 +608,17 @@ def write_arm_data(out_dir, *, fast=False, seed=SEED, noise=None, log=None):
 
     ``fast``: only the first :data:`FAST_DURATION` s of each movement (the same samples as the full files start
     with). ``log`` (a callable taking a str) hears the runtime of each stream. Returns the written paths.
+    ``out_dir``: the directory (made if missing); ``seed``, ``noise``: as :func:`simulate_movement`.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     paths = write_arm_data(tmp, fast=True)
+    ...     short = stream_table(read_stream_csv(paths[0]))
+    >>> len(paths), paths[0].name, paths[-1].name             # 2 patients x 4 movements, and the manifest
+    (9, 'average_male_reach_forward.csv', 'manifest.json')
+    >>> full = stream_table(load_stream("average_male", "reach_forward"))
+    >>> len(short), bool(np.array_equal(short, full[:len(short)]))   # 1 s at 500 Hz: the committed file's start
+    (501, True)
     """
     noise = NoiseModel() if noise is None else noise
     out = Path(out_dir)

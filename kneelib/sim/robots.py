@@ -59,7 +59,13 @@ class RobotSpec:
 
     ``repeatability`` is the pose repeatability RP of ISO 9283 (mean plus three standard deviations of the distance
     between attained positions and their barycentre); ``max_speed`` (6,) rad/s the data-sheet joint speeds;
-    ``link_radius`` (6,) m sets the drawn thickness of each link.
+    ``link_radius`` (6,) m sets the drawn thickness of each link. The two robots of the cell are :data:`UR5E` and
+    :data:`IRB140`; ``lower`` and ``upper`` give the joint limits as arrays.
+
+    >>> UR5E.name, UR5E.reach, UR5E.repeatability
+    ('ur5e', 0.85, 3e-05)
+    >>> np.degrees(IRB140.lower).round(), np.degrees(IRB140.upper).round()
+    (array([-180.,  -90., -230., -200., -120., -400.]), array([180., 110.,  50., 200., 120., 400.]))
     """
 
     name: str
@@ -218,7 +224,15 @@ def jacobian(spec, q, R_WB=None, p_WB=None):
 
 
 def pose_error(R_target, p_target, R, p):
-    """Error (..., 6) that takes pose (R, p) to the target: (position difference, rotation vector of R_t R^T)."""
+    """Error (..., 6) that takes pose (R, p) to the target: (position difference, rotation vector of R_t R^T).
+
+    ``R_target``, ``R`` (..., 3, 3); ``p_target``, ``p`` (..., 3) m; the result is (m, m, m, rad, rad, rad), the
+    rotation vector in the world frame (the convention of the geometric Jacobian, :func:`jacobian`).
+
+    >>> from kneelib.spatial import rotation_about
+    >>> pose_error(rotation_about([0.0, 0.0, 1.0], 0.1), [0.001, 0.0, 0.0], np.eye(3), np.zeros(3))
+    array([0.001, 0.   , 0.   , 0.   , 0.   , 0.1  ])
+    """
     rv = Rotation.from_matrix((R_target @ np.swapaxes(R, -1, -2)).reshape(-1, 3, 3)).as_rotvec()
     return np.concatenate([p_target - p, rv.reshape(p.shape)], axis=-1)
 
@@ -379,7 +393,22 @@ def robot_urdf(spec):
 
 @dataclass
 class Robot:
-    """A robot loaded into a world: its spec, body id, joint indices, TCP link index, and base pose in W."""
+    """A robot loaded into a world: its spec, body id, joint indices, TCP link index, and base pose in W.
+
+    Made by :func:`load_robot`. ``set_joints`` places it kinematically; ``tcp_pose`` reports the TCP as the
+    simulation sees it, which agrees with the DH model :func:`tcp_pose` to PyBullet's single precision.
+
+    >>> from kneelib.sim.world import make_world
+    >>> q = np.radians([10.0, 20.0, -30.0, 40.0, 50.0, 60.0])
+    >>> with make_world() as w:
+    ...     robot = load_robot(w, IRB140, p_WB=[0.0, 0.0, 0.5])
+    ...     robot.set_joints(q)
+    ...     R, p = robot.tcp_pose()
+    >>> robot.joints, robot.tcp_link, p.round(3)
+    ((0, 1, 2, 3, 4, 5), 6, array([0.6  , 0.138, 1.226]))
+    >>> bool(np.abs(p - tcp_pose(IRB140, q, p_WB=[0.0, 0.0, 0.5])[1]).max() < 1e-6)   # m
+    True
+    """
 
     world: object
     spec: RobotSpec

@@ -15,7 +15,21 @@ from kneelib.spatial import matrix_from_quat_xyzw
 
 
 def link_pose(arm, name):
-    """World pose ``(R, p)`` of the URDF frame of link ``name`` ('base', 'link_1' ... 'gripper')."""
+    """World pose ``(R, p)`` of the URDF frame of link ``name`` ('base', 'link_1' ... 'gripper').
+
+    ``arm``: an :class:`kneelib.sim.arm.Arm`; returns ``R`` (3, 3) and ``p`` (3,) m from PyBullet's forward
+    kinematics for the current state (single precision inside: about 1e-7 m).
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> with make_world() as world:
+    ...     arm = build_arm(world)
+    ...     R, p = link_pose(arm, "ft_sensor")        # S at the zero configuration: forearm up
+    ...     base = link_pose(arm, "base")
+    >>> p.round(3), bool(np.allclose(R, np.eye(3), atol=1e-6))
+    (array([ 0.452, -0.15 ,  1.148]), True)
+    >>> base[1]                                         # the base is fixed at the world origin
+    array([0., 0., 0.])
+    """
     index = arm.links[name]
     if index < 0:  # the base is fixed at the world origin (load_arm)
         return np.eye(3), np.zeros(3)

@@ -35,6 +35,17 @@ class World:
 
     ``client`` is a :class:`pybullet_utils.bullet_client.BulletClient`; ``time_step`` (s) and
     ``solver_iterations`` are fixed for the world's life; ``g`` (m/s²) is the magnitude of gravity (0, 0, -g).
+    Make one with :func:`make_world`; time advances only through :meth:`step`, and leaving the ``with`` block
+    disconnects the client.
+
+    >>> with make_world(time_step=0.01) as world:
+    ...     ball = world.client.createMultiBody(baseMass=1.0, basePosition=[0.0, 0.0, 1.0])
+    ...     world.step(10)                                      # 10 steps of 0.01 s: 0.1 s of free fall
+    ...     z = world.client.getBasePositionAndOrientation(ball)[0][2]
+    >>> round(z, 3)                                             # fallen about g t²/2 = 4.9 cm
+    0.946
+    >>> world.client is None                                    # closed on leaving the block
+    True
     """
 
     client: bullet_client.BulletClient

@@ -150,7 +150,16 @@ def _reconstructed_points(reconstructed, n):
 
 def robot_joint_angles(stream, key, idx):
     """Joint angles (K, 6) of the robot holding cuff ``key`` at samples ``idx``: the simulation's own when the
-    stream has them, else inverse kinematics of the recorded TCP frames from the layout's home pose."""
+    stream has them, else inverse kinematics of the recorded TCP frames from the layout's home pose.
+
+    >>> import dataclasses
+    >>> s = rehab.simulate_movement("average_male", "reach_forward", duration=0.2, noise=rehab.IDEAL)
+    >>> idx = np.arange(0, len(s.t), 20)
+    >>> q = robot_joint_angles(s, "forearm", idx)            # the simulation's own joint angles (rad)
+    >>> q_ik = robot_joint_angles(dataclasses.replace(s, q_robots=None), "forearm", idx)   # from the TCP frames
+    >>> q.shape, bool(np.abs(q_ik - q).max() < 1e-6)
+    ((6, 6), True)
+    """
     if stream.q_robots is not None:
         return stream.q_robots[key][idx]
     mount = stream.layout.mount(key)

@@ -90,6 +90,15 @@ def write(scene, html_path, viewer_src="../meshcat/main.min.js", still_src=""):
     """Write ``scene`` to ``html_path``; ``viewer_src`` and ``still_src`` are URLs relative to that file.
 
     Returns the path written.
+
+    >>> import tempfile
+    >>> from kneelib.viz import Scene
+    >>> s = Scene(); s.sphere("ball", 0.1)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = write(s, Path(tmp.name) / "scenes" / "ball.html")        # makes the folder
+    >>> path.name, path.stat().st_size < 20_000                        # the viewer script is not inside
+    ('ball.html', True)
+    >>> tmp.cleanup()
     """
     html_path = Path(html_path)
     html_path.parent.mkdir(parents=True, exist_ok=True)
@@ -101,6 +110,15 @@ def read_commands(html_path):
     """The decoded Meshcat commands (list of dicts) stored in a scene file written by ``write``.
 
     Raises ValueError when the file holds no command block (not a kneelib scene).
+
+    >>> import tempfile
+    >>> from kneelib.viz import Scene
+    >>> s = Scene(); s.sphere("ball", 0.1)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> cmds = read_commands(write(s, Path(tmp.name) / "ball.html"))
+    >>> len(cmds), cmds[0]["type"], cmds[0]["path"]
+    (10, 'set_property', '/Background')
+    >>> tmp.cleanup()
     """
     text = Path(html_path).read_text(encoding="utf-8")
     m = _COMMANDS_RE.search(text)
@@ -111,7 +129,13 @@ def read_commands(html_path):
 
 
 def object_paths(commands):
-    """Sorted node paths that receive an object (``set_object``) among decoded commands."""
+    """Sorted node paths that receive an object (``set_object``) among decoded commands.
+
+    >>> from kneelib.viz import Scene, meshcat_commands
+    >>> s = Scene(); s.sphere("ball", 0.1); s.box("table", (0.4, 0.2, 0.1))
+    >>> object_paths(meshcat_commands.unpack(meshcat_commands.pack(s.commands())))     # the grid, the camera too
+    ['/Cameras/default/rotated', '/Grid', '/meshcat/ball', '/meshcat/table']
+    """
     return sorted({c["path"] for c in commands if c["type"] == "set_object"})
 
 
@@ -119,6 +143,13 @@ def install_viewer(static_dir):
     """Copy Meshcat's viewer script from the installed wheel to ``static_dir/meshcat/main.min.js`` (once).
 
     Copies only when the target is missing or differs in size, so repeated builds are cheap. Returns the target.
+
+    >>> import tempfile
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> target = install_viewer(tmp.name)
+    >>> target.relative_to(tmp.name).as_posix(), target.stat().st_size > 500_000     # about 0.85 MB
+    ('meshcat/main.min.js', True)
+    >>> tmp.cleanup()
     """
     target = Path(static_dir) / "meshcat" / "main.min.js"
     if not VIEWER_SCRIPT.is_file():

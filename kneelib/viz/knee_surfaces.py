@@ -129,6 +129,10 @@ def measured_tibia_frame(seed, specimen=None):
     """The tibia frame in B ``(R_BTi, p_BTi)`` as the robot measured it in run ``seed`` (its touched pins, step 2).
 
     Used only to choose viewing directions, so that the figures show the knee as an anatomist draws it.
+
+    >>> R_BTi, p_BTi = measured_tibia_frame(0)
+    >>> bool(np.allclose(R_BTi @ R_BTi.T, np.eye(3))), p_BTi.round(2)      # a rotation; the tibia in B (m)
+    (True, array([0.56, 0.01, 0.35]))
     """
     from kneelib.sim.knee_protocol import tibia_frame
     from kneelib.sim.knee_scan import robot_points

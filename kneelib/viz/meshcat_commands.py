@@ -90,7 +90,15 @@ def hex_color(c):
 
 
 def meshcat_object(item):
-    """The meshcat Object (geometry + material) for one ``Item``, in the item's own frame."""
+    """The meshcat Object (geometry + material) for one ``Item``, in the item's own frame.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1), color=0x886644)
+    >>> obj = meshcat_object(s.items[0])
+    >>> type(obj).__name__, obj.lower()["geometries"][0]["type"], hex(obj.material.color)
+    ('Mesh', 'BoxGeometry', '0x886644')
+    """
     color, alpha = hex_color(item.color), item.color[3]
     material = mg.MeshPhongMaterial(color=color, opacity=alpha, transparent=alpha < 1)
     s = item.size
@@ -113,7 +121,11 @@ def meshcat_object(item):
 
 
 def node(path):
-    """Meshcat Path of a scene path under the user root ``/meshcat``."""
+    """Meshcat Path of a scene path under the user root ``/meshcat``.
+
+    >>> node("knee/femur").lower()
+    '/meshcat/knee/femur'
+    """
     return Path((ROOT,) + tuple(path.split("/")))
 
 
@@ -124,6 +136,13 @@ def camera_commands(camera, lo, hi):
     user root, the grid and the axes move together) and the camera sits at ``position - target``. The camera node
     ``/Cameras/default/rotated`` is Meshcat's y-up frame, turned +90 deg about x: a world offset (a, b, c) is
     (a, c, -b) there.
+
+    >>> from kneelib.viz.scene import Camera
+    >>> cmds = camera_commands(Camera(np.array([1.0, -1.0, 0.8]), np.zeros(3)), np.zeros(3), np.ones(3))
+    >>> [type(c).__name__ for c in cmds]
+    ['SetTransform', 'SetTransform', 'SetObject', 'SetProperty']
+    >>> cmds[-1].lower()["value"]                     # world (1, -1, 0.8) in the camera's y-up frame
+    [1.0, 0.8, 1.0]
     """
     a, b, c = camera.position - camera.target
     dist = float(np.linalg.norm([a, b, c]))
@@ -140,7 +159,16 @@ def camera_commands(camera, lo, hi):
 
 
 def animation_command(tracks, fps=30):
-    """One SetAnimation for all keyframe tracks (position and quaternion tracks; three.js wants x, y, z, w)."""
+    """One SetAnimation for all keyframe tracks (position and quaternion tracks; three.js wants x, y, z, w).
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("femur/shaft", (0.03, 0.03, 0.3))
+    >>> s.animate("femur", [0.0, 1.0], p=[[0, 0, 0], [0, 0, 0.2]])
+    >>> msg = animation_command(s.tracks).lower()
+    >>> msg["type"], [a["path"] for a in msg["animations"]]
+    ('set_animation', ['/meshcat/femur'])
+    """
     from meshcat.animation import Animation
 
     anim = Animation(default_framerate=fps)
@@ -178,7 +206,15 @@ def grid_lines(lo, hi):
 
 
 def scene_commands(scene):
-    """All commands of a scene, in replay order: look and feel, objects and poses, camera, animation."""
+    """All commands of a scene, in replay order: look and feel, objects and poses, camera, animation.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> [type(c).__name__ for c in scene_commands(s)]
+    ['SetProperty', 'SetProperty', 'SetProperty', 'SetObject', 'SetObject', 'SetTransform',
+     'SetTransform', 'SetTransform', 'SetObject', 'SetProperty']
+    """
     lo, hi = scene.bounds()
     cmds = [SetProperty(k, v, Path(("Background",))) for k, v in BACKGROUND.items()]
     cmds.append(SetProperty("visible", False, Path(("Axes",))))
@@ -198,10 +234,25 @@ def scene_commands(scene):
 
 
 def pack(commands):
-    """Serialise commands to msgpack bytes, one message per command, as Meshcat's server sends them."""
+    """Serialise commands to msgpack bytes, one message per command, as Meshcat's server sends them.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> messages = pack(s.commands())
+    >>> len(messages), type(messages[0]).__name__
+    (10, 'bytes')
+    """
     return [umsgpack.packb(c.lower()) for c in commands]
 
 
 def unpack(messages):
-    """Decode msgpack messages back to plain dicts (``type``, ``path``, ...), for tests and inspection."""
+    """Decode msgpack messages back to plain dicts (``type``, ``path``, ...), for tests and inspection.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> [(m["type"], m["path"]) for m in unpack(pack(s.commands())) if m["type"] == "set_object"][1]
+    ('set_object', '/meshcat/table')
+    """
     return [umsgpack.unpackb(m) for m in messages]

@@ -24,7 +24,11 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9-]*$")
 
 
 class SceneDisplay:
-    """What a notebook cell displays for a scene: HTML (the iframe) plus the still PNG as a second MIME type."""
+    """What a notebook cell displays for a scene: HTML (the iframe) plus the still PNG as a second MIME type.
+
+    >>> SceneDisplay("<iframe></iframe>", b"PNG bytes")._repr_mimebundle_()       # the PNG travels as base64
+    {'text/html': '<iframe></iframe>', 'image/png': 'UE5HIGJ5dGVz'}
+    """
 
     def __init__(self, html_text, png):
         self.html_text, self.png = html_text, png
@@ -51,6 +55,21 @@ def show(scene, name, height=420, caption=""):
 
     ``name``: lowercase letters, digits and dashes, unique in the book (e.g. ``"payload-arm"``); ``height`` of the
     frame in px; ``caption`` shown under it.
+
+    >>> import tempfile
+    >>> from unittest import mock
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> build = {"KNEELIB_SCENES_DIR": os.path.join(tmp.name, "scenes"), "KNEELIB_BOOK_SRCDIR": tmp.name}
+    >>> with mock.patch.dict(os.environ, build):          # as during a book build
+    ...     shown = show(s, "table", caption="A table.")
+    >>> sorted(os.listdir(build["KNEELIB_SCENES_DIR"]))
+    ['table.html', 'table.png']
+    >>> shown.html_text.count("<iframe"), shown.html_text.endswith("<figcaption>A table.</figcaption></figure>")
+    (1, True)
+    >>> tmp.cleanup()
     """
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(f"scene name {name!r} must be lowercase letters, digits and dashes, like 'payload-arm'")

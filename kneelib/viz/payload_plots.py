@@ -1,7 +1,8 @@
 """Figures and tables of the gravity-compensation chapter (Omrčen & Nemec 2002, section 1.2): one function per figure.
 
 Each ``plot_*`` function draws one figure and returns it; parameters are in SI units and converted for display
-here (mass in g, centre of gravity in mm). :func:`html_table` renders a small table for a notebook cell.
+here (mass in g, centre of gravity in mm). :func:`html_table` builds a small table for a notebook cell (as HTML, or
+as Markdown for :func:`kneelib.viz.notebook.table`).
 """
 
 from __future__ import annotations
@@ -216,7 +217,15 @@ def payload_scene(geometry, com_identified_S=None, *, scale=0.15):
 
 
 class HtmlTable:
-    """A table that a notebook displays as HTML (``_repr_html_``); ``text`` holds the same table as plain text."""
+    """A table that a notebook displays as HTML (``_repr_html_``); ``text`` and ``markdown`` hold the same table.
+
+    >>> t = HtmlTable(["method", "mass (kg)"], [["lstsq", 1.2]], caption="Payload")
+    >>> t._repr_html_()[:60]
+    '<table class="table"><caption>Payload</caption><thead><tr><t'
+    >>> print(t.text)
+    method  mass (kg)
+    lstsq   1.2
+    """
 
     def __init__(self, header, rows, caption=""):
         self.header, self.rows, self.caption = list(header), [list(r) for r in rows], caption
@@ -226,6 +235,20 @@ class HtmlTable:
         head = "".join(f"<th>{html.escape(str(h))}</th>" for h in self.header)
         body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in self.rows)
         return f'<table class="table">{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+    @property
+    def markdown(self):
+        """The table as Markdown pipe-table text (``|`` in a cell escaped), for :func:`kneelib.viz.notebook.table`.
+
+        >>> print(html_table(["a", "|b|"], [[1, 2]]).markdown)
+        | a | \\|b\\| |
+        |---|---|
+        | 1 | 2 |
+        """
+        def line(cells):
+            return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+        return "\n".join([line(self.header), "|" + "---|" * len(self.header)] + [line(r) for r in self.rows])
 
     @property
     def text(self):

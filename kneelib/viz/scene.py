@@ -39,6 +39,12 @@ class Item:
     sphere (radius,), cylinder and cone (radius, length) along the local z axis (a cone's tip at +z), line (N, 3)
     points in the local frame, label (height,) of the text, mesh (N, 3) vertices in the local frame with ``faces``
     (M, 3) vertex indices, one triangle a row. ``X`` is the 4x4 pose of the primitive in W.
+
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1), p=[0.0, 0.0, 0.05], color=0x886644)
+    >>> item = s.items[0]
+    >>> item.path, item.shape, item.size, item.X[:3, 3]
+    ('table', 'box', array([0.4, 0.2, 0.1]), array([0.  , 0.  , 0.05]))
     """
 
     path: str
@@ -52,7 +58,15 @@ class Item:
 
 @dataclass
 class Track:
-    """Keyframes of one node: times (K,) in s and poses (K, 4, 4) relative to the node's parent."""
+    """Keyframes of one node: times (K,) in s and poses (K, 4, 4) relative to the node's parent.
+
+    >>> s = Scene()
+    >>> s.box("knee/femur/shaft", (0.03, 0.03, 0.3))
+    >>> s.animate("knee/femur", [0.0, 1.0], p=[[0, 0, 0], [0, 0, 0.2]])     # lift the femur 20 cm in 1 s
+    >>> track = s.tracks[0]
+    >>> track.path, track.times, track.X.shape, track.X[1, :3, 3]
+    ('knee/femur', array([0., 1.]), (2, 4, 4), array([0. , 0. , 0.2]))
+    """
 
     path: str
     times: np.ndarray
@@ -61,7 +75,13 @@ class Track:
 
 @dataclass
 class Camera:
-    """Camera position and the point it looks at, both in W (m); ``fov`` vertical field of view in degrees."""
+    """Camera position and the point it looks at, both in W (m); ``fov`` vertical field of view in degrees.
+
+    >>> s = Scene()
+    >>> s.set_camera(position=[1.0, -1.0, 0.8], target=[0.0, 0.0, 0.1])
+    >>> s.camera.position - s.camera.target, s.camera.fov
+    (array([ 1. , -1. ,  0.7]), 40.0)
+    """
 
     position: np.ndarray
     target: np.ndarray
@@ -371,6 +391,12 @@ def corner_points(item, X=None):
     """Points (M, 3) in W that bound a primitive (box corners, a sphere's bounding cube, line and mesh vertices).
 
     ``X`` (4, 4) replaces the item's pose, e.g. with a keyframe's. A mesh counts only the vertices its faces use.
+
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1), p=[0.0, 0.0, 0.05])
+    >>> pts = corner_points(s.items[0])
+    >>> pts.shape, pts.min(axis=0), pts.max(axis=0)          # the 8 corners of a table standing on z = 0
+    ((8, 3), array([-0.2, -0.1,  0. ]), array([0.2, 0.1, 0.1]))
     """
     X = item.X if X is None else X
     s = item.size

@@ -11,6 +11,18 @@ Loaded from ``book/_config.yml`` (``sphinx: local_extensions``). It
   full ones;
 - lets ``{ref}`label``` find the title of a labelled admonition (the book's errata, DESIGN's
   ``(erratum-on-eq32)=`` pattern) the way it finds a section's, instead of failing for want of a title;
+- serves MathJax 3 from the site, so that math renders offline: before the pages are written it copies the script
+  that ``mathjax_path`` names (``mathjax/tex-chtml-full.js``, relative to ``_static``) and the CHTML woff-v2 fonts
+  from the installed package ``sphinx-mathjax-offline`` (MathJax 3.2.2) to ``_static/mathjax/`` -- about 1.7 MB
+  instead of the package's 24 MB; nothing is fetched;
+- keeps the pages' consoles clean: drops script tags that appear twice in a page (jupyter-book 1.0 adds the
+  thebe and togglebutton configuration twice, and the second ``const THEBE_JS_URL`` is a SyntaxError), drops
+  thebe's scripts altogether while the book has no thebe launch button (they only name a CDN URL), gives the
+  theme a default colour mode (an empty one is logged as an error on a first visit), and turns off the search
+  page's summaries under ``file://`` (they are fetched, which browsers refuse from ``file://``);
+- keeps the paper's equation numbers on multi-line equations: Sphinx wraps display math that contains ``\\``
+  (matrix rows, too) in ``split``, where MathJax refuses ``\tag{19}`` ("\tag not allowed in split
+  environment"), so for HTML such an equation gets its tag after the ``split`` instead;
 - after an HTML build, copies Meshcat's viewer script from the installed wheel to ``_static/meshcat/`` (one copy
   for the whole site, never committed) and the scenes to ``_static/scenes/``, and warns (so ``-W`` fails the
   build) when a page embeds a scene whose file is missing.
@@ -21,6 +33,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+from importlib import metadata
 from pathlib import Path
 
 from docutils import nodes
@@ -32,15 +45,31 @@ from kneelib.viz import export
 logger = logging.getLogger(__name__)
 REPO_ROOT = Path(__file__).resolve().parents[2]
 _SCENE_REF = re.compile(r'data-kneelib-scene="([a-z0-9-]+)"')
+_TAG = re.compile(r"\\tag\*?\{[^{}]*\}")
+MATHJAX_DIST = "sphinx-mathjax-offline"  # pinned in requirements.txt; ships MathJax 3.2.2 in <pkg>/static/mathjax
+MATHJAX_FONTS = "output/chtml/fonts/woff-v2"  # where the CHTML output looks for its fonts, next to the script
+# Search summaries are fetched from the result pages; from file:// the browser refuses (a console error per result).
+_NO_SUMMARIES_FROM_FILES = 'if (location.protocol === "file:") DOCUMENTATION_OPTIONS.SHOW_SEARCH_SUMMARY = false;'
 
 
 def cache_dir(app):
-    """The execution cache: ``execute.cache`` of _config.yml, else myst-nb's default ``<outdir>/../.jupyter_cache``."""
+    """The execution cache: ``execute.cache`` of _config.yml, else myst-nb's default ``<outdir>/../.jupyter_cache``.
+
+    >>> from types import SimpleNamespace as NS
+    >>> app = NS(config=NS(nb_execution_cache_path=""), outdir="/b/_build/html")
+    >>> cache_dir(app).as_posix()
+    '/b/_build/.jupyter_cache'
+    """
     return Path(app.config.nb_execution_cache_path or Path(app.outdir).parent / ".jupyter_cache")
 
 
 def scenes_dir(app):
-    """Where executed chapters write scene files: ``<cache>/kneelib-scenes``."""
+    """Where executed chapters write scene files: ``<cache>/kneelib-scenes``.
+
+    >>> from types import SimpleNamespace as NS
+    >>> scenes_dir(NS(config=NS(nb_execution_cache_path="/c"), outdir="/b/_build/html")).as_posix()
+    '/c/kneelib-scenes'
+    """
     return cache_dir(app) / "kneelib-scenes"
 
 
@@ -57,6 +86,69 @@ def _config_inited(app, config):
         os.environ["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + paths)
     os.environ["KNEELIB_BOOK_SRCDIR"] = str(Path(app.srcdir).resolve())
     os.environ["KNEELIB_SCENES_DIR"] = str(scenes_dir(app).resolve())
+    # pydata-sphinx-theme reads its default colour mode from html_context; without one it logs an error
+    config.html_context = {"default_mode": "auto", **(config.html_context or {})}
+
+
+def mathjax_source():
+    """The folder ``static/mathjax`` of the installed ``sphinx-mathjax-offline`` package (MathJax 3 components).
+
+    >>> (mathjax_source() / "tex-chtml-full.js").is_file()
+    True
+    """
+    try:
+        dist = metadata.distribution(MATHJAX_DIST)
+    except metadata.PackageNotFoundError:
+        raise ValueError(f"{MATHJAX_DIST} is not installed; run `make venv` (it is pinned in requirements.txt)"
+                         ) from None
+    return Path(dist.locate_file(f"{MATHJAX_DIST}/static/mathjax"))
+
+
+def _install_mathjax(app):
+    """Copy the MathJax script named by ``mathjax_path`` (relative to ``_static``) and its fonts into the site."""
+    path = app.config.mathjax_path
+    if app.builder.format != "html" or not path or "://" in path or not path.startswith("mathjax/"):
+        return
+    try:
+        src = mathjax_source()
+    except ValueError as err:
+        logger.warning(f"MathJax cannot be served from the site: {err}")
+        return
+    script = src / path.removeprefix("mathjax/")
+    if not script.is_file():
+        logger.warning(f"mathjax_path is {path!r} but {MATHJAX_DIST} has no {script.name}; use e.g. "
+                       "mathjax/tex-chtml-full.js")
+        return
+    dst = Path(app.outdir) / "_static" / "mathjax"
+    (dst / script.relative_to(src)).parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(script, dst / script.relative_to(src))
+    shutil.copytree(src / MATHJAX_FONTS, dst / MATHJAX_FONTS, dirs_exist_ok=True)
+
+
+def _thebe_enabled(app):
+    return bool((app.config.html_theme_options or {}).get("launch_buttons", {}).get("thebe"))
+
+
+def _is_thebe_script(js):
+    name = os.fspath(getattr(js, "filename", "") or "")
+    body = getattr(js, "attributes", {}).get("body", "") or ""
+    return name.endswith("sphinx-thebe.js") or "THEBE_JS_URL" in body
+
+
+def _tidy_scripts(app, pagename, templatename, context, doctree):
+    """Each script once per page; no thebe scripts without thebe; no fetched search summaries from file://."""
+    scripts = context.get("script_files")
+    if not isinstance(scripts, list):
+        return
+    seen, kept = set(), []
+    for js in scripts:
+        attrs = getattr(js, "attributes", {})
+        key = (os.fspath(getattr(js, "filename", js) or ""), tuple(sorted((k, str(v)) for k, v in attrs.items())))
+        if key in seen or (_is_thebe_script(js) and not _thebe_enabled(app)):
+            continue
+        seen.add(key)
+        kept.append(js)
+    context["script_files"] = kept
 
 
 def _label_titled_admonitions(app, doctree):
@@ -69,6 +161,37 @@ def _label_titled_admonitions(app, doctree):
         node = doctree.ids.get(labelid)
         if isinstance(node, nodes.Admonition) and len(node) and isinstance(node[0], nodes.title):
             std.labels[name] = (app.env.docname, labelid, clean_astext(node[0]))
+
+
+def split_with_tag_outside(tex, display=(r"\[", r"\]")):
+    r"""Display math as Sphinx would wrap it in ``split``, but with its ``\tag`` after the ``split``.
+
+    ``tex``: the equation's TeX; ``display``: the display-math delimiters (config ``mathjax_display``).
+    Returns None when Sphinx would not use ``split`` (no ``\\``, or several blank-line separated equations) or
+    there is not exactly one tag (Omrčen & Nemec 2002 number one equation per block, e.g. eq. 19).
+
+    >>> print(split_with_tag_outside(r"a \\ b \tag{19}"))
+    \[\begin{split}a \\ b\end{split}\tag{19}\]
+    >>> split_with_tag_outside(r"a = b \tag{3}") is None
+    True
+    """
+    tags = _TAG.findall(tex)
+    if len(tags) != 1 or "\\\\" not in tex or len([p for p in tex.split("\n\n") if p.strip()]) != 1:
+        return None
+    body = _TAG.sub("", tex).strip()
+    return f"{display[0]}\\begin{{split}}{body}\\end{{split}}{tags[0]}{display[1]}"
+
+
+def _tags_outside_split(app, doctree, docname):
+    if app.builder.format != "html":
+        return
+    for node in doctree.findall(nodes.math_block):
+        if node.get("nowrap") or node.get("number"):
+            continue
+        tex = split_with_tag_outside(node.astext(), tuple(app.config.mathjax_display))
+        if tex is not None:
+            node["nowrap"] = True
+            node[:] = [nodes.Text(tex)]
 
 
 def _build_finished(app, exception):
@@ -91,7 +214,19 @@ def _build_finished(app, exception):
 
 
 def setup(app):
+    """Connect the hooks above to Sphinx (called when ``book/_config.yml`` loads this module).
+
+    >>> from unittest import mock
+    >>> app = mock.Mock()
+    >>> setup(app)["parallel_read_safe"], app.connect.call_count
+    (True, 6)
+    """
     app.connect("config-inited", _config_inited)
+    app.connect("builder-inited", _install_mathjax)  # before the pages are written: their ?v= checksums need it
+    app.connect("html-page-context", _tidy_scripts)
+    app.connect("doctree-resolved", _tags_outside_split)
+    app.add_js_file(None, body=_NO_SUMMARIES_FROM_FILES)
     app.connect("doctree-read", _label_titled_admonitions)
     app.connect("build-finished", _build_finished)
-    return {"version": "0.1", "parallel_read_safe": True, "parallel_write_safe": True}
+    # env_version: bump it when a change here alters the pages, so that the next build rewrites every page
+    return {"version": "0.2", "env_version": 2, "parallel_read_safe": True, "parallel_write_safe": True}

@@ -35,6 +35,16 @@ def item_polygons(item):
     """Polygons (M, k, 3) in W and their normals (M, 3) for a solid primitive; None for lines and labels.
 
     A mesh gives its own triangles, ``vertices[faces]``: the very ones the Meshcat scene draws.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> s.label("name", "table", p=[0.0, 0.0, 0.2])
+    >>> quads, normals = item_polygons(s.items[0])
+    >>> quads.shape, normals.shape, normals[0]            # six faces of four corners; the first faces -x
+    ((6, 4, 3), (6, 3), array([-1.,  0.,  0.]))
+    >>> item_polygons(s.items[1]) is None                 # a label is drawn as text, not as polygons
+    True
     """
     s = item.size
     if item.shape == "mesh":
@@ -66,7 +76,15 @@ def item_polygons(item):
 
 
 def render(scene, size=(6.4, 4.0), dpi=80):
-    """PNG bytes of the scene seen from its camera (``Scene.fitted_camera``); ``size`` in inches."""
+    """PNG bytes of the scene seen from its camera (``Scene.fitted_camera``); ``size`` in inches.
+
+    >>> from kneelib.viz.scene import Scene
+    >>> s = Scene()
+    >>> s.box("table", (0.4, 0.2, 0.1))
+    >>> png = render(s, size=(2.0, 1.5), dpi=50)
+    >>> png[1:4], int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")    # 100 x 75 px
+    (b'PNG', 100, 75)
+    """
     # A bare Figure on an Agg canvas: no pyplot, so the notebook's backend and figure list stay untouched.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -104,6 +104,14 @@ def plot_settling(settlings, truths, labels):
     estimates (mm) with the truth dashed (within 60 mm of it); bottom: errors against the truth (mm, log scale) of
     the shoulder centre, the lengths and p_w, with the settling time (within the study's tolerance of the final
     estimate) marked. Time runs from the movement's start; nothing is drawn before the first estimate.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, patient, random_joint_angles
+    >>> from kneelib.limb.study import settling_study
+    >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")),
+    ...                                  random_joint_angles(30, np.random.default_rng(4)))
+    >>> fig = plot_settling([settling_study(meas, truth, every=10)], [truth], ["random poses"])
+    >>> len(fig.axes), fig.axes[0].get_title(), fig.axes[1].get_xlabel()        # one column: two panels
+    (2, 'random poses', 'time after the movement starts (s)')
     """
     fig, axes = _figure(2, len(settlings), size=(4.2 * len(settlings), 6.0), sharex="col")
     for k, (s, truth, label) in enumerate(zip(settlings, truths, labels)):
@@ -133,6 +141,19 @@ def plot_minimal(study, truth, reference, *, keys=("upper_arm_length", "forearm_
     """Histograms of the paper's minimal solutions over many pose sets (:class:`kneelib.limb.study.MinimalStudy`),
     with their median, the truth and a ``reference`` reconstruction (least squares over all poses); lengths in mm,
     within ``span`` m of the truth (the count outside is in the title).
+
+    >>> from kneelib.limb.model import ArmModel, Measurements, ideal_measurements, patient, random_joint_angles
+    >>> from kneelib.limb.reconstruct import reconstruct_arm
+    >>> from kneelib.limb.study import minimal_study
+    >>> from kneelib.limb.uncertainty import perturb_lines
+    >>> rng = np.random.default_rng(7)
+    >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")), random_joint_angles(40, rng))
+    >>> meas = Measurements(*perturb_lines(*meas, 1e-3, 0.01, rng))           # 1 mm, 0.01 rad of noise
+    >>> fig = plot_minimal(minimal_study(meas, 20, n_choosers=10), truth, reconstruct_arm(*meas))
+    >>> len(fig.axes), fig.axes[0].get_xlabel()
+    (2, 'upper arm $r_e$ (mm)')
+    >>> fig.axes[0].get_title()
+    '19 of 20 sets shown, 0 beyond 100 mm, 1 failed'
     """
     fig, axes = _figure(1, len(keys), size=(4.6 * len(keys), 3.4))
     nominal = study.nominal(robust=True)
@@ -154,7 +175,21 @@ def plot_minimal(study, truth, reference, *, keys=("upper_arm_length", "forearm_
 
 def plot_angles(t, angle_study, *, title=""):
     """ISB angles (deg) of one movement against time: true (solid) and reconstructed (dashed), one panel per joint,
-    from :func:`kneelib.limb.study.angle_study`."""
+    from :func:`kneelib.limb.study.angle_study`.
+
+    >>> from kneelib.limb.model import ArmModel, default_orthoses, ideal_measurements, patient, random_joint_angles
+    >>> from kneelib.limb.model import tcp_poses
+    >>> from kneelib.limb.reconstruct import reconstruct_arm
+    >>> from kneelib.limb.study import angle_study
+    >>> arm = ArmModel(patient("average_male"))
+    >>> q = random_joint_angles(30, np.random.default_rng(4))
+    >>> tcp = tcp_poses(arm, q)
+    >>> res = angle_study(reconstruct_arm(*ideal_measurements(arm, q)[0]), tcp["forearm"][0], tcp["hand"][0],
+    ...                   default_orthoses(arm.anthropometry), arm.joint_centres(q))
+    >>> fig = plot_angles(np.arange(30) / 500.0, res)
+    >>> [ax.get_title() for ax in fig.axes], len(fig.axes[0].lines)     # true and reconstructed, 3 angles
+    (['shoulder (Y-X-Y)', 'elbow (Z-X-Y)', 'wrist (Z-X-Y)'], 6)
+    """
     fig, axes = _figure(1, 3, size=(12.0, 3.6))
     for ax, joint in zip(axes[0], ("shoulder", "elbow", "wrist")):
         true, rec = angle_study[joint]["true"], angle_study[joint]["reconstructed"]
@@ -204,8 +239,8 @@ __all__ = ["plot_angles", "plot_gimbal", "plot_line_errors", "plot_minimal", "pl
 def plot_design_bounds(ranges_deg, alone, with_session, designs, target):
     """The shoulder's slow-noise bound (mm) against the range of motion (deg) of a calibration movement scaled up
     and down: ``ranges_deg`` (K,) the cone half-angles of the scaled movement, ``alone`` and ``with_session`` (K,) m
-    its bound alone and added to the therapy session; ``designs`` dict label -> :class:`kneelib.limb.study.
-    DesignBound` shown as points (the recorded movements); ``target`` m a horizontal line.
+    its bound alone and added to the therapy session; ``designs`` dict label ->
+    :class:`kneelib.limb.study.DesignBound` shown as points (the recorded movements); ``target`` m a horizontal line.
 
     >>> from kneelib.limb.study import DesignBound
     >>> fig = plot_design_bounds([10, 20], [0.02, 0.01], [0.005, 0.004], {"a": DesignBound(1e-3, 1e-2, 1e-2, 15,
