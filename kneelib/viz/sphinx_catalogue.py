@@ -52,6 +52,20 @@ def counts_sentence(entries):
     return f"The book holds {n['figure']} figures, {n['table']} tables and {n['scene']} scenes in {pages} pages."
 
 
+def first_sentence(caption):
+    r"""The caption's first sentence (up to a ". " before a capital, or "; "), ready for a Markdown table cell (``|`` escaped).
+
+    >>> first_sentence("Run 1: the robot bends the knee. Red: truth.")
+    'Run 1: the robot bends the knee.'
+    >>> first_sentence("Where it fails: $|x|$ of eq. (19) over the tilts; pose 1 down")
+    'Where it fails: $\\|x\\|$ of eq. (19) over the tilts.'
+    """
+    text = " ".join(caption.split())
+    m = re.search(r"(?<=[a-z0-9)\]$])(\. (?=[A-Z])|; )", text)   # not "eq. (19)" or "Fig. 9"
+    head = text[:m.start()] if m else text.rstrip(".;")
+    return head.replace("|", "\\|") + "."
+
+
 def catalogue_markdown(entries, labels):
     """The listing as MyST: the counts, then a numbered table (chapter link, ID, link to the item, paper's item).
 
@@ -60,13 +74,13 @@ def catalogue_markdown(entries, labels):
 
     >>> e = figures.Entry("fig-on-fig10", "figure", "acl", "The ACL", "A.", paper="Omrčen & Nemec 2002, Fig. 10")
     >>> print(catalogue_markdown([e], {"acl": "acl-motion"}).splitlines()[-2])
-    | {ref}`acl-motion` | `fig-on-fig10` | {numref}`fig-on-fig10`, Omrčen & Nemec 2002, Fig. 10 |
+    | {ref}`acl-motion` | `fig-on-fig10` | {numref}`fig-on-fig10`, Omrčen & Nemec 2002, Fig. 10 | A. |
     """
-    rows = ["| chapter | ID | item (and the paper's item it reproduces) |", "|---|---|---|"]
+    rows = ["| chapter | ID | item (and the paper's item it reproduces) | what it shows |", "|---|---|---|---|"]
     for i, e in enumerate(entries):
         chapter = f"{{ref}}`{labels[e.chapter]}`" if i == 0 or entries[i - 1].chapter != e.chapter else ""
         item = ("scene" if e.kind == "scene" else f"{{numref}}`{e.id}`") + (f", {e.paper}" if e.paper else "")
-        rows.append(f"| {chapter} | `{e.id}` | {item} |")
+        rows.append(f"| {chapter} | `{e.id}` | {item} | {first_sentence(e.caption)} |")
     table = "\n".join(rows)
     return f"{counts_sentence(entries)}\n\n:::{{table}} {CAPTION}\n:name: {NAME}\n\n{table}\n:::"
 

@@ -6,7 +6,8 @@ Loaded from ``book/_config.yml`` (``sphinx: local_extensions``). It
 - tells the kernels where to write scenes (``KNEELIB_SCENES_DIR``, inside the execution cache, so that cached
   notebooks and their scenes live and die together) and where the book's source is (``KNEELIB_BOOK_SRCDIR``, for
   relative URLs);
-- switches execution to ``force`` when ``KNEELIB_EXECUTE=force`` (set by ``make book CI=1`` and in CI);
+- runs every chapter afresh when ``KNEELIB_EXECUTE=force`` (set by ``make book CI=1`` and in CI): it empties the
+  execution cache and re-reads every page, so the fresh results fill the cache and the next ``make book`` is quick;
 - keeps a separate execution cache for ``KNEELIB_FAST=1`` builds, so that short-mode results never stand in for
   full ones;
 - lets ``{ref}`label``` find the title of a labelled admonition (the book's errata, DESIGN's
@@ -81,6 +82,13 @@ def _config_inited(app, config):
         config.nb_execution_mode = mode
     if os.environ.get("KNEELIB_FAST") == "1":
         config.nb_execution_cache_path = str(Path(app.outdir).parent / ".jupyter_cache-fast")
+    app.kneelib_fresh = config.nb_execution_mode == "force"
+    if app.kneelib_fresh:
+        # Run every chapter afresh but into an emptied cache, not in myst-nb's "force" mode: that mode leaves the
+        # cache empty, and as a changed setting it makes the next cached build re-read and rerun everything again.
+        # _every_page_outdated has every page re-read, so every chapter runs.
+        config.nb_execution_mode = "cache"
+        shutil.rmtree(cache_dir(app), ignore_errors=True)
     paths = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     if str(REPO_ROOT) not in paths:
         os.environ["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + paths)
@@ -151,6 +159,11 @@ def _tidy_scripts(app, pagename, templatename, context, doctree):
     context["script_files"] = kept
 
 
+def _every_page_outdated(app, env, added, changed, removed):
+    """With ``KNEELIB_EXECUTE=force``: re-read every page, so that each chapter executes into the emptied cache."""
+    return sorted(env.found_docs) if getattr(app, "kneelib_fresh", False) else []
+
+
 def _label_titled_admonitions(app, doctree):
     """Register labelled admonitions with their title, so ``{ref}`` without explicit text resolves to it."""
     std = app.env.get_domain("std")
@@ -219,9 +232,10 @@ def setup(app):
     >>> from unittest import mock
     >>> app = mock.Mock()
     >>> setup(app)["parallel_read_safe"], app.connect.call_count
-    (True, 6)
+    (True, 7)
     """
     app.connect("config-inited", _config_inited)
+    app.connect("env-get-outdated", _every_page_outdated)
     app.connect("builder-inited", _install_mathjax)  # before the pages are written: their ?v= checksums need it
     app.connect("html-page-context", _tidy_scripts)
     app.connect("doctree-resolved", _tags_outside_split)
