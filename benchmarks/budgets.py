@@ -11,8 +11,8 @@ leave out the two scripts the whole site shares: MathJax (``_static/mathjax``) a
 
 The build times come from a fresh copy of the working tree (without .git, .venv and book/_build) in a temporary
 folder, built with this checkout's ``.venv`` exactly as ``make book`` does: a cold build with every chapter executed
-(``KNEELIB_EXECUTE=force``, as ``make book CI=1``); a first cached build (as ``make book`` on a fresh checkout: it
-executes every chapter again, into the execution cache, which a forced build leaves empty); a cached rebuild with
+(``KNEELIB_EXECUTE=force``, as ``make book CI=1``); the cached build right after it (``make book`` after
+``make book CI=1``: the forced build filled the execution cache, so nothing runs again); a cached rebuild with
 nothing changed; a cached rebuild after appending one word to one prose line of a chapter. book/_build is never
 touched.
 """
@@ -41,7 +41,7 @@ BIG_INLINE_SCRIPT = 100 * KB         # an inline <script> this long in a scene f
 
 # Budgets. The scene and prose-rebuild budgets are issue 6's. The others leave headroom over what the site measured
 # on 2026-12-14 (21.5 MB in all, 19.0 MB without MathJax's 1.7 MB and the viewer's 0.85 MB, 30 pages, the API
-# reference 3.4 MB of it; largest page 1.07 MB; cold build 355-401 s, first cached build 244 s, cached rebuilds
+# reference 3.4 MB of it; largest page 1.07 MB; cold build 355-401 s, cached rebuilds
 # 2-6 s on the shared 2-core machine), so that growth shows before it hurts a reader.
 BUDGETS = {
     "site_total": 30_000 * KB,       # everything a static host serves, MathJax and the viewer included
@@ -49,7 +49,7 @@ BUDGETS = {
     "page": 2_000 * KB,              # one page: HTML + its images + its scenes (html + still); no shared scripts
     "scene": 300 * KB,               # one scene: html + still, beyond the shared viewer script (issue 6)
     "cold_build_s": 900.0,           # every chapter executed (KNEELIB_EXECUTE=force)
-    "first_cached_build_s": 900.0,   # every chapter executed into the cache (fresh checkout's `make book`)
+    "after_force_build_s": 30.0,     # `make book` right after `make book CI=1` (the forced build filled the cache)
     "nochange_rebuild_s": 10.0,      # cached rebuild, nothing changed
     "prose_rebuild_s": 30.0,         # cached rebuild after a one-line prose change (issue 6)
 }
@@ -345,12 +345,10 @@ def timed_build(tree, execute, log, jupyter_book=JUPYTER_BOOK):
     return time.perf_counter() - t0, rc
 
 
-# (label, KNEELIB_EXECUTE, budget key / log name, edit a prose line first). A force build does not fill the execution
-# cache, and switching nb_execution_mode (a Sphinx "env" setting) from force to cache makes Sphinx re-read every page,
-# so the cached rebuilds are measured after one cache-mode build that executes every chapter into the cache, which
-# is what `make book` does on a fresh checkout.
+# (label, KNEELIB_EXECUTE, budget key / log name, edit a prose line first). A forced build runs every chapter into an
+# emptied execution cache (kneelib.viz.sphinx_ext), so the cached build after it executes nothing.
 BUILD_STEPS = [("cold build (every chapter executed)", "force", "cold_build_s", False),
-               ("first cached build (fills the execution cache)", "", "first_cached_build_s", False),
+               ("cached build after the forced one", "", "after_force_build_s", False),
                ("cached rebuild, nothing changed", "", "nochange_rebuild_s", False),
                ("cached rebuild after a one-line prose change", "", "prose_rebuild_s", True)]
 

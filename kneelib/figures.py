@@ -43,6 +43,8 @@ KINDS = ("figure", "table", "scene")
 
 # each paper figure/table -> the id of its reproduction in the book (issue 6 conventions)
 PAPER_ITEMS = {
+    "Omrčen & Nemec 2002, Fig. 3": "fig-on-fig3",      # a diagram, redrawn from eqs. 1-2
+    "Omrčen & Nemec 2002, Fig. 6": "fig-on-fig6",      # a diagram, redrawn from eqs. 29-33, printed and corrected
     "Omrčen & Nemec 2002, Fig. 9": "fig-on-fig9",
     "Omrčen & Nemec 2002, Fig. 10": "fig-on-fig10",
     "Szigeti, Herke & Tóth 2020, Table 1": "tab-sz-table1",

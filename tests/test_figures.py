@@ -235,7 +235,7 @@ def test_regenerate_names_a_figure_cell_without_an_image(tmp_path):
 
 def test_real_book_catalogue_has_the_paper_items_in_their_chapters():
     chapters = {e.id: e.chapter for e in figures.catalogue()}
-    expected = {"fig-on-fig9": "digitising", "fig-on-fig10": "acl", "tab-sz-table1": "arm_plane",
+    expected = {"fig-on-fig3": "wrench", "fig-on-fig6": "digitising", "fig-on-fig9": "digitising", "fig-on-fig10": "acl", "tab-sz-table1": "arm_plane",
                 "tab-sz-table2": "arm_space"}
     assert {i: chapters.get(i) for i in expected} == expected
     assert set(figures.PAPER_ITEMS.values()) == set(expected)
