@@ -9,7 +9,6 @@ allow for the sampling scatter of a few dozen trials.
 
 import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,8 +21,8 @@ from kneelib.limb.model import spatial_from_planar
 from kneelib.limb.reconstruct import AmbiguousArmWarning, minimal_solutions
 from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, arm_crb, perturb_lines
 from kneelib.viz import limb_plots
+from chapter_source import chapter_text
 
-BOOK = Path(__file__).resolve().parents[1] / "book"
 CHAPTERS = {
     "arm_plane": (range(1, 16), ["erratum-sz-eq11", "erratum-sz-eq15", "erratum-sz-unknowns", "erratum-sz-table1",
                                  "note-sz-eq6"]),
@@ -35,8 +34,7 @@ ARM = ArmModel(PERSON, p_WSh=[0.0, 0.0, 1.05])
 SHOULDER_2D = (0.0, 1.05)
 
 
-def _text(name):
-    return (BOOK / f"{name}.md").read_text(encoding="utf-8")
+_text = chapter_text
 
 
 # ------------------------------------------------------------------------------------------------ page structure

@@ -17,6 +17,7 @@ from kneelib.limb import study as st
 from kneelib.limb.model import Measurements
 from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, perturb_lines
 from kneelib.sim import rehab
+from chapter_source import chapter_text
 
 REPO = Path(__file__).resolve().parents[1]
 BOOK, DATA = REPO / "book", REPO / "data" / "arm"
@@ -24,8 +25,7 @@ CHAPTERS = ("arm_setup", "arm_streams")
 P = "average_male"
 
 
-def _text(name):
-    return (BOOK / f"{name}.md").read_text(encoding="utf-8")
+_text = chapter_text
 
 
 # ------------------------------------------------------------------ structure

@@ -16,6 +16,7 @@ from kneelib.derivations import knee as dk
 from kneelib.knee import knee_stiffness
 from kneelib.sim import knee_study as ks
 from kneelib.sim.knee_data import load_knee_runs
+from chapter_source import chapter_text
 
 REPO = Path(__file__).resolve().parents[1]
 BOOK, DATA = REPO / "book", REPO / "data" / "knee"
@@ -23,7 +24,7 @@ FLEXIONS = np.radians(np.arange(0.0, 111.0, 10.0))
 
 
 def _text():
-    return (BOOK / "knee_control.md").read_text(encoding="utf-8")
+    return chapter_text("knee_control")
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ of the paper's sections under its number, the errata labels, citations and glued
 """
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pybullet
@@ -18,14 +17,13 @@ from kneelib.calibration import tcp_study as ts
 from kneelib.estimation import simulate_tcp_poses
 from kneelib.sim.ft_sensor import wrench_from_bullet
 from kneelib.sim.world import make_world
+from chapter_source import chapter_text
 
-BOOK = Path(__file__).resolve().parents[1] / "book"
 CHAPTERS = {"wrench": (range(1, 4), ["note-on-eq1", "erratum-on-eq2"]),
             "tcp": (range(23, 29), ["erratum-on-eq23", "erratum-on-eq28"])}
 
 
-def _text(name):
-    return (BOOK / f"{name}.md").read_text(encoding="utf-8")
+_text = chapter_text
 
 
 @pytest.mark.parametrize("name", sorted(CHAPTERS))
