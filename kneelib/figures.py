@@ -213,20 +213,15 @@ def _cell_items(cell, where):
     if "table(" not in cell.source and "show(" not in cell.source:
         return items
     tree, text = _python(cell.source, where)
-    for call in _calls(tree, "table"):
-        name = _argument(call, 1, "name")
-        if name is None:
-            continue
-        caption = _argument(call, 2, "caption")
-        items.append((_literal(name, text, "table name", where), "table",
-                      "" if caption is None else _literal(caption, text, "caption", where)))
-    for call in _calls(tree, "show"):
-        name = _argument(call, 1, "name")
-        if name is None:
-            continue
-        caption = _argument(call, 3, "caption")
-        items.append((_literal(name, text, "scene name", where), "scene",
-                      "" if caption is None else _literal(caption, text, "caption", where)))
+    # table(markdown, name, caption) and show(scene, name, height, caption): where each takes its name and caption
+    for function, kind, caption_at in (("table", "table", 2), ("show", "scene", 3)):
+        for call in _calls(tree, function):
+            name = _argument(call, 1, "name")
+            if name is None:
+                continue
+            caption = _argument(call, caption_at, "caption")
+            items.append((_literal(name, text, f"{kind} name", where), kind,
+                          "" if caption is None else _literal(caption, text, "caption", where)))
     return items
 
 

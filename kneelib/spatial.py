@@ -31,6 +31,18 @@ def as_vectors(x, name, dim=3):
     return a
 
 
+def as_vector(x, name, dim=3):
+    """Return ``x`` as one finite float vector of shape (dim,), or raise ValueError.
+
+    >>> as_vector([1, 2, 3], "p")
+    array([1., 2., 3.])
+    """
+    a = as_vectors(x, name, dim)
+    if a.shape != (dim,):
+        raise ValueError(f"{name} must be one {dim}-vector, got shape {a.shape}")
+    return a
+
+
 def as_batch(x, name, dim=3):
     """Return ``x`` as a float array of shape (N, dim) with N >= 1, or raise ValueError.
 

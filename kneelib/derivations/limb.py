@@ -73,6 +73,7 @@ from kneelib.derivations.limb_identifiability import (
 )
 from kneelib.derivations.limb_plane import (
     TABLE1_PRINTED,
+    agreement_with_print,
     cramer_solution,
     check_eq6_to_eq9,
     eq1_line,

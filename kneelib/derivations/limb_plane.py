@@ -365,6 +365,31 @@ def table_ranks(system_of, arm, n_max):
     return rows
 
 
+def agreement_with_print(printed, ranks):
+    """Each printed row of Table 1 or 2 beside its recount: a row agrees when both counts match and the rank is full.
+
+    ``printed``: ``(poses, unknowns, equations)`` rows (:data:`TABLE1_PRINTED`, ``TABLE2_PRINTED``); ``ranks``: the
+    recount, :func:`table_ranks` rows for at least as many poses. Returns dicts ``poses, printed_unknowns,
+    printed_equations, unknowns, equations, rank, agrees``.
+
+    >>> [r["agrees"] for r in agreement_with_print(TABLE1_PRINTED, table1_ranks(4))]
+    [True, True, True, True]
+    >>> agreement_with_print([(1, 12, 8)], table1_ranks(1))[0]["agrees"]        # a misprinted count would show
+    False
+    """
+    by_poses = {r["poses"]: r for r in ranks}
+    missing = [n for n, _, _ in printed if n not in by_poses]
+    if missing:
+        raise ValueError(f"no recount for {missing} poses; compute table_ranks up to {max(missing)} poses")
+    rows = []
+    for n, u, e in printed:
+        r = by_poses[n]
+        rows.append({"poses": n, "printed_unknowns": u, "printed_equations": e, "unknowns": r["unknowns"],
+                     "equations": r["equations"], "rank": r["rank"],
+                     "agrees": (u, e) == (r["unknowns"], r["equations"]) and r["rank"] == min(u, e)})
+    return rows
+
+
 def table1_ranks(n_max=5, seed=0, motion="general"):
     """Table 1 with the exact Jacobian rank of the stacked system at a random rational arm (see :func:`table_ranks`).
 

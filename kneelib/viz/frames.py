@@ -75,7 +75,7 @@ def arrow3d(ax, start, vector, *, gid, color, label=None, double=False, head=0.1
     >>> np.array(shaft.get_data_3d())[:, 1].tolist(), [l.get_gid() for l in ax.lines]
     ([0.0, 0.0, 2.0], ['v', 'v-head'])
     """
-    start, vector = as_vector3(start, "start"), as_vector3(vector, "vector")
+    start, vector = spatial.as_vector(start, "start"), spatial.as_vector(vector, "vector")
     length = np.linalg.norm(vector)
     if length == 0.0:
         raise ValueError(f"arrow {gid!r} has zero length; leave a zero vector out of the figure")
@@ -127,18 +127,6 @@ def equal_axes3d(ax, points, *, margin=0.15):
     ax.set_box_aspect((1, 1, 1))
 
 
-def as_vector3(x, name):
-    """``x`` as a finite float (3,) vector, or ValueError (see :func:`kneelib.spatial.as_vectors`).
-
-    >>> as_vector3([1, 2, 3], "p")
-    array([1., 2., 3.])
-    """
-    v = spatial.as_vectors(x, name)
-    if v.shape != (3,):
-        raise ValueError(f"{name} must be one 3-vector, got shape {v.shape}")
-    return v
-
-
 def _drawn_points(ax):
     P = np.concatenate([np.array(line.get_data_3d(), dtype=float).T for line in ax.lines])
     return P[np.all(np.isfinite(P), axis=1)]              # a double head's gap is a NaN row
@@ -164,7 +152,7 @@ def plot_wrench_transfer(force, torque, p, *, metres_per_newton=None, metres_per
     """
     from matplotlib.figure import Figure
 
-    F, M, p = as_vector3(force, "force"), as_vector3(torque, "torque"), as_vector3(p, "p")
+    F, M, p = spatial.as_vector(force, "force"), spatial.as_vector(torque, "torque"), spatial.as_vector(p, "p")
     if not np.linalg.norm(p) > 0 or not np.linalg.norm(F) > 0:
         raise ValueError("force and p must be non-zero (N, m); with either zero the wrench does not change from S to K")
     F_K, M_K = spatial.transform_wrench(F, M, p)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kneelib import spatial
+
 MM = 1e-3
 COLORS = {"paper": "#c0392b", "lstsq": "#1f4e79"}
 LABELS = {"paper": "paper, three points (eqs. 29-34)", "lstsq": "least squares"}
@@ -129,9 +131,8 @@ def plot_plane_frames(a, b, c, *, axis_length=None, view=(15.0, -120.0)):
     from matplotlib.figure import Figure
 
     from kneelib.knee.registration import paper_frame
-    from kneelib.viz.frames import as_vector3
 
-    points = np.stack([as_vector3(x, f"point {name} (m)") for x, name in zip((a, b, c), "ABC")])
+    points = np.stack([spatial.as_vector(x, f"point {name} (m)") for x, name in zip((a, b, c), "ABC")])
     printed, B = paper_frame(*points, printed=True)
     corrected, _ = paper_frame(*points)
     points_mm = points / MM
