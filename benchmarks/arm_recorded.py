@@ -8,7 +8,8 @@ Run from the repository root (about a minute):
 Targets per subject (kneelib.studies.arm_recorded.TARGETS): elbow RMS within 20 mm of the epicondyle midpoint
 carried by the upper-arm cluster, wrist RMS within 15 mm of the styloid midpoint carried by the forearm cluster,
 forearm length within 15 mm of the landmarks' distance, and a spread of the forearm length over the four tasks
-(each fitted alone) of at most 5 mm; status "ok" never with errors beyond twice these.
+(each fitted alone, and a task that leaves the shoulder centre undetermined, a reach,
+with the centre of the other three as a prior of TASK_CENTRE_SD per axis) of at most 5 mm; status "ok" never with errors beyond twice these.
 """
 
 from __future__ import annotations
@@ -38,11 +39,19 @@ def subject_figures(subject):
         e = ar.centre_errors(arm, o.result) if o.result is not None else {}
         print(f"  {name:24s} {o.status:9s} {_mm(e.get('elbow_rms'))} {_mm(e.get('wrist_rms'))} "
               f"{_mm(e.get('forearm_length_error')):>11s}  {o.reason[:90]}")
-    per_task = ar.task_fits(arm)
-    for task, o in per_task.items():
-        length = f"{1e3 * o.result.forearm_length:.1f} mm" if o.result is not None else "no arm"
-        print(f"  task {task}: {o.status:9s} forearm {length}  {o.reason[:80] if o.result is None else ''}")
-    t = ar.subject_targets(arm, runs["frames, per recording"], per_task)
+    alone = ar.task_fits(arm)
+    centred = ar.task_fits(arm, centre_sd=ar.TASK_CENTRE_SD, alone=alone)
+    for task in alone:
+        cells = []
+        for o in (alone[task], centred[task]):
+            length = f"{1e3 * o.result.forearm_length:6.1f} mm" if o.result is not None else "   no arm"
+            cells.append(f"{o.status:8s} {length}")
+        print(f"  task {task}: alone {cells[0]} | shoulder of the other tasks {cells[1]}"
+              f"  {alone[task].reason[:60] if alone[task].result is None else ''}")
+    a = ar.subject_targets(arm, runs["frames, per recording"], alone)
+    print(f"  forearm range over the {a.get('n_tasks_fitted', 0)} tasks that give an arm alone: "
+          f"{_mm(a.get('forearm_task_spread')).strip()} mm")
+    t = ar.subject_targets(arm, runs["frames, per recording"], centred)
     met = t.get("met", {})
     print("  targets: " + ", ".join(f"{k} {_mm(t.get(k)).strip()} mm ({'met' if met.get(k) else 'missed'})"
                                    for k in ar.TARGETS))

@@ -19,7 +19,7 @@ from timing import best_time
 from kneelib.knee import Laxity, knee_wrench, passive_pose
 from kneelib.sim.knee_data import load_knee_runs
 from kneelib.sim.knee_protocol import run_knee_experiment
-from kneelib.sim.knee_study import summary_over_runs
+from kneelib.studies.knee_control import summary_over_runs
 
 
 def knee_model_speed():

@@ -127,7 +127,7 @@ THERAPY = ("reach_forward", "hand_to_mouth", "side_reach")
 
 def design_bounds():
     """Slow-slack bound of the shoulder (and the white CRB) for single movements, the session, the calibration."""
-    from kneelib.limb.study import design_bound
+    from kneelib.studies.arm_streams import design_bound
 
     q = {m: movement(m).q for m in THERAPY + ("calibration",)}
     plans = {**{m: [m] for m in q}, "session": list(THERAPY), "session + calibration": list(q)}

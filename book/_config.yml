@@ -56,6 +56,7 @@ sphinx:
   # The API reference (book/api/) is built from kneelib's docstrings by autodoc.
   extra_extensions:
     - sphinx.ext.autodoc
+    - sphinx_exercise        # exercises and their solutions, collapsed, with code cells the build executes
   local_extensions:
     # kneelib/viz/sphinx_ext.py; the path (repository root, relative to this file) also lets Sphinx import kneelib.
     kneelib.viz.sphinx_ext: ../

@@ -37,6 +37,7 @@ parts:
           - file: api/knee
           - file: api/limb
           - file: api/mocap
+          - file: api/studies
           - file: api/sim
           - file: api/viz
           - file: api/derivations

@@ -297,7 +297,7 @@ def test_calibrate_tcp_refuses_nan_in_the_positions_of_4x4_poses():
 
 
 def test_calibrate_tcp_huber_recovers_the_clean_solution_with_a_few_gross_outliers():
-    from kneelib.calibration.tcp_study import with_outliers
+    from kneelib.studies.tcp import with_outliers
     from kneelib.spatial import homogeneous
 
     R, p, t, _ = _noisy_tcp_poses(n=60, sigma=2e-4)
@@ -328,7 +328,7 @@ def test_calibrate_tcp_refuses_unknown_loss_and_huber_with_the_papers_three_pose
 
 # ------------------------------------------------------------------------------ payload: low-spread warning (paper)
 def _triple_with_spread(tilt_deg):
-    from kneelib.calibration.payload_study import orientations_from_gravity
+    from kneelib.studies.payload import orientations_from_gravity
 
     t = np.radians(tilt_deg)
     return orientations_from_gravity(np.array([[0, 0, -1.0], [0, np.sin(t), -np.cos(t)], [np.sin(t), 0, -np.cos(t)]]))
@@ -347,7 +347,7 @@ def test_identify_payload_paper_warns_below_the_recommended_spread_with_the_expe
 
 
 def test_identify_payload_paper_expected_error_matches_monte_carlo_and_the_linearised_estimator():
-    from kneelib.calibration import payload_study as ps
+    from kneelib.studies import payload as ps
     from kneelib.calibration.payload import paper_expected_errors
 
     R = _triple_with_spread(7.65)

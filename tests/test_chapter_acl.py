@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kneelib.knee import KneeAnatomy, ligament_length, passive_pose
-from kneelib.knee import isometry_study as iso
+from kneelib.studies import acl as iso
 from kneelib.knee.digitiser import DATA_SHEET, SETTINGS
 from kneelib.knee.isometry import graft_lengths, isometry_map, length_change
 from kneelib.sim import knee_scan as ks
@@ -60,11 +60,11 @@ def passive():
 
 
 # ------------------------------------------------------------------ structure
-def test_chapter_is_in_the_toc_after_the_control_chapter_and_ends_with_what_is_weak():
+def test_chapter_is_in_the_toc_after_the_control_chapter_and_ends_with_what_is_weak_summary_exercises():
     toc = re.findall(r"file:\s*(\S+)", (BOOK / "_toc.yml").read_text(encoding="utf-8"))
     assert "acl" in toc and toc.index("acl") > toc.index("knee_control")
     headings = re.findall(r"^## (.+)$", _text(), flags=re.M)
-    assert headings[-1] == "What is weak"
+    assert headings[-3:] == ["What is weak", "Summary", "Exercises"]
 
 
 def test_chapter_shows_eq_34_under_its_number_and_embeds_the_isometry_scene():
@@ -94,7 +94,8 @@ def test_chapter_cites_keys_in_the_bibliography():
 
 def test_first_cell_importing_pybullet_removes_stderr():
     first = re.findall(r"```\{code-cell\} ipython3\n(.*?)```", _text(), flags=re.S)[0]
-    assert ":tags: [remove-stderr]" in first and "kneelib.sim" in first
+    tags = re.match(r":tags: \[([^\]]*)\]", first)
+    assert tags and "remove-stderr" in [s.strip() for s in tags.group(1).split(",")] and "kneelib.sim" in first
 
 
 # ------------------------------------------------------------------ how the length is measured

@@ -75,6 +75,16 @@ def test_plane_cad_check_is_exact_for_both_methods_and_the_first_four_poses_admi
     assert reconstruct_arm(*meas, method="paper").n_solutions == 3
 
 
+def test_plane_papers_equations_hold_on_the_model_to_round_off():
+    # the chapter's cells: eqs. 2-5, 10-13 and 14-15 at the 12 poses of the reach, pose i unmarked, i + 5 primed
+    from kneelib.studies import arm_plane as ap
+
+    meas, truth, _ = ap.reach_poses(PERSON, 12, SHOULDER_2D)
+    pairs = [(i, (i + 5) % 12) for i in range(12)]
+    assert ap.worst_residual([2, 3, 4, 5, 10, 11, 12, 13, 14, 15], meas, truth, pairs) < 1e-12
+    assert ap.largest_error(reconstruct_arm(*meas, method="paper"), truth) < 1e-9
+
+
 def test_plane_printed_eqs_6_to_9_return_the_models_wrist_offsets():
     meas, truth = _planar_reach()
     (a, b), (d, e) = meas.hand_dirs.T, meas.forearm_dirs.T
@@ -196,6 +206,57 @@ def test_space_shoulder_conditioning_falls_like_one_over_range_squared():
     sens = [np.linalg.norm(dl.reduced_sensitivity(a, np.radians(60), dim=3)[1:4]) for a in r]
     slope = np.polyfit(np.log(r), np.log(sens), 1)[0]
     assert -2.3 < slope < -1.7
+
+
+def test_space_papers_equations_hold_on_the_model_to_round_off():
+    # the chapter's cells: eqs. 16-20 and 21-24 at 12 random postures, pose i unmarked, i + 5 primed
+    from kneelib.studies import arm_space as sa
+
+    meas, truth = ideal_measurements(ARM, random_joint_angles(12, np.random.default_rng(2020)))
+    pairs = [(i, (i + 5) % 12) for i in range(12)]
+    assert sa.worst_residual(range(16, 25), meas, truth, pairs) < 1e-12
+
+
+def test_space_gauss_newton_written_out_is_the_library_fit():
+    # "The Gauss-Newton step": the normal equations iterated by hand from the deepest valley of the sphere profile
+    # end where reconstruct_arm(bias_correction=False) ends
+    from kneelib.limb.reconstruct import line_moments, sphere_valleys
+    from kneelib.limb.uncertainty import weighted_system
+    from kneelib.studies import arm_space as sa
+
+    meas, _ = ideal_measurements(ARM, random_joint_angles(20, np.random.default_rng(2021)))
+    noisy = perturb_lines(*meas, SIGMA_P, SIGMA_THETA, np.random.default_rng(301))
+    theta = sa.profile_start(noisy, sphere_valleys(line_moments(*noisy, noisy[0].mean(axis=0)), 3)[0][0])
+    for _ in range(12):
+        g, J, W = weighted_system(theta, *noisy)
+        A = np.einsum("nki,nkl,nlj->ij", J, W, J)
+        theta = theta - np.linalg.solve(A, np.einsum("nki,nkl,nl->i", J, W, g))
+    lib = sa.fitted_theta(reconstruct_arm(*noisy, bias_correction=False))
+    assert np.abs(theta - lib).max() < 1e-9
+
+
+def test_space_a_fit_started_in_the_second_valley_ends_at_another_arm():
+    from kneelib.limb.reconstruct import line_moments, refine_weighted, sphere_valleys
+    from kneelib.studies import arm_space as sa
+
+    meas, truth, _ = sa.spurious_study(ARM, 30).example
+    valleys = sphere_valleys(line_moments(*meas, meas.forearm_points.mean(axis=0)), 3)
+    assert len(valleys) >= 2 and valleys[0][1] < 1e-6 and abs(valleys[0][0] - truth.q_e) < 1e-6
+    theta, _, chi2 = refine_weighted(sa.profile_start(meas, valleys[1][0]), *meas)
+    assert abs(theta[2] - truth.q_e) > 0.01 and chi2 > 1.0
+    assert abs(reconstruct_arm(*meas).elbow_offset - truth.q_e) < 1e-9
+
+
+def test_space_bias_of_the_weighted_fit_is_predicted_and_removed():
+    # "The bias, and its correction": q_e, the constant whose bias is largest against its spread; 40 trials (the
+    # chapter runs 60 or 200), so the tolerance is 3.5 Monte Carlo standard errors
+    from kneelib.studies import arm_space as sa
+
+    st = sa.bias_study(ARM, 400, 40, scale=3.0, seed=1)
+    assert st.predicted[2] < -3 * st.se[2]                          # a bias the trials can see
+    assert abs(st.raw[2] - st.predicted[2]) < 3.5 * st.se[2]
+    assert abs(st.corrected[2]) < 3.5 * st.se[2]
+    assert 1000 < st.poses_to_match[2] < 10000                     # "from recordings of a few seconds on"
 
 
 def test_reconstruction_scene_draws_true_reconstructed_and_measured_nodes():

@@ -53,7 +53,13 @@ def test_labels_captions_alt_text_and_one_scene():
 
 
 def test_visible_code_is_short_and_plots_and_bookkeeping_are_hidden():
-    cells = re.findall(r"```\{code-cell\} ipython3\n(.*?)```", chapter_text(NAME), flags=re.S)
+    from kneelib.viz import pages
+
+    solutions = {c.line for c in pages.code_cells(chapter_text(NAME)) if c.solution}
+    starts = [m.start() for m in re.finditer(r"```\{code-cell\} ipython3\n", chapter_text(NAME))]
+    lines = [chapter_text(NAME).count("\n", 0, s) + 1 for s in starts]
+    cells = [c for c, ln in zip(re.findall(r"```\{code-cell\} ipython3\n(.*?)```", chapter_text(NAME), flags=re.S),
+                                lines) if ln not in solutions]     # exercise solutions: collapsed, own rules
     for cell in cells:
         hidden = "remove-cell" in cell.split("\n\n")[0] or "hide-input" in cell
         body = cell.split("---\n", 2)[-1] if cell.startswith("---") else cell
@@ -105,6 +111,7 @@ def fits(arms):
     for s, a in arms.items():
         out[s] = {"lines": ar.run_lines_model(a), "fixed": ar.run_frames_model(a, "fixed"),
                   "per_segment": ar.run_frames_model(a, "per_segment"), "tasks": ar.task_fits(a)}
+        out[s]["centred"] = ar.task_fits(a, centre_sd=ar.TASK_CENTRE_SD, alone=out[s]["tasks"])
     return out
 
 
@@ -176,11 +183,12 @@ def test_the_scene_of_a_recorded_reach_stays_small(arms, fits, tmp_path):
 
 
 @pytest.mark.xfail(reason="the frames model with a per-recording shoulder misses the wrist target (a dorsal offset of "
-                          "the functional centre from the styloid midpoint) and the reaches give no arm, so the "
-                          "task spread is not measured: see the chapter's targets and wrist sections", strict=True)
+                          "the functional centre from the styloid midpoint), and the forearm length varies over the "
+                          "four tasks by centimetres (the reaches, fitted with the other tasks' shoulder centre, "
+                          "give long forearms): see the chapter's targets and wrist sections", strict=True)
 def test_frames_model_meets_the_targets_on_both_subjects(arms, fits):
     for s, f in fits.items():
-        t = ar.subject_targets(arms[s], f["per_segment"], f["tasks"])
+        t = ar.subject_targets(arms[s], f["per_segment"], f["centred"])
         assert t.get("met") and all(t["met"].values()), (s, t)
 
 
@@ -250,3 +258,21 @@ def test_both_forearms_are_shorter_than_de_levas_averages(arms):
 
     assert max(a.forearm_length for a in arms.values()) < min(patient(p).forearm for p in
                                                               ("average_male", "average_female"))
+
+
+def test_with_the_other_tasks_shoulder_every_task_gives_an_arm_and_the_spread_is_measured_and_missed(arms, fits):
+    """A reach alone leaves the shoulder centre undetermined; with the centre of the other three tasks as a prior
+    (TASK_CENTRE_SD per axis) it returns an arm, a misfit every time, with a forearm more than 15 mm longer than
+    the landmarks' distance: the forearm length's range over the four tasks is measured, and it is centimetres."""
+    for s, f in fits.items():
+        c = f["centred"]
+        assert all(o.result is not None for o in c.values()), {t: o.reason for t, o in c.items()}
+        assert all(o.status == "misfit" for o in c.values())
+        for t in "CD":
+            assert c[t] is f["tasks"][t]                       # tasks that place their shoulder keep their fit
+        for t in "FA":
+            assert c[t].result.forearm_length - arms[s].forearm_length > ar.TARGETS["forearm_length_error"]
+        target = ar.subject_targets(arms[s], f["per_segment"], c)
+        assert target["n_tasks_fitted"] == 4
+        assert target["forearm_task_spread"] > 5 * ar.TARGETS["forearm_task_spread"]
+        assert not target["met"]["forearm_task_spread"]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kneelib.limb import model as lm
-from kneelib.limb import study as st
+from kneelib.studies import arm_streams as st
 from kneelib.limb.model import Measurements
 from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, perturb_lines
 from kneelib.sim import rehab
@@ -206,6 +206,21 @@ def test_gimbal_claims_at_ten_degrees_of_elevation():
     sigma = np.radians(1.0)
     g = st.gimbal_sensitivity(np.radians([10.0]), sigma, n=300, seed=2005)
     assert g["YXY"][0, 0] > 4 * sigma and g["YXY_sum"][0] < 1.3 * sigma and g["XZY"][0].max() < 1.5 * sigma
+
+
+def test_setup_chapters_claims_about_the_simulated_cell():
+    # book/arm_setup.md: PyBullet's TCP frames within a micrometre of the DH model, every joint below its data-sheet
+    # speed, and the slack, not the robots' repeatability, dominating the recorded lines
+    from kneelib.studies import arm_setup as sa
+
+    ideal = sa.ideal_streams(P, "reach_forward")
+    assert sa.tcp_gap(ideal["bullet"], ideal["dh"]) < 1e-6
+    assert max(v.max() for v in sa.peak_speed_fraction(ideal["dh"]).values()) < 1.0
+    truth = st.truth_from_stream(ideal["dh"], rehab.cell_orthoses(lm.patient(P)))
+    errs = {k: st.line_errors(s.measurements(), truth) for k, s in sa.noise_cases(P, "reach_forward").items()}
+    point = {k: np.sqrt(np.mean(np.r_[e["forearm_point"], e["hand_point"]] ** 2)) for k, e in errs.items()}
+    both, rep = point["both (the recorded data)"], point["robot repeatability only"]
+    assert both > 10 * rep and 0.5 * SIGMA_P < both < 3 * SIGMA_P
 
 
 def test_the_cells_robots_repeatability_is_far_below_the_slack():

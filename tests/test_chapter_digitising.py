@@ -108,7 +108,8 @@ def test_a_note_is_marked_as_a_note_and_not_as_an_erratum():
 def test_shows_the_two_scenes_under_their_names_and_hides_pybullets_output():
     assert re.findall(r"show\([^\n]*\), \"([a-z0-9-]+)\"", _text()) == SCENES
     first_sim = next(c for c in _cells() if "kneelib.sim" in c)
-    assert first_sim.startswith(":tags: [remove-stderr]")
+    tags = re.match(r":tags: \[([^\]]*)\]", first_sim)
+    assert tags and "remove-stderr" in [s.strip() for s in tags.group(1).split(",")]
 
 
 def test_cells_are_short():
@@ -129,9 +130,9 @@ def test_chapter_follows_knee_control_in_the_table_of_contents():
     assert "- file: knee_control\n      - file: digitising\n" in toc
 
 
-def test_ends_with_what_is_weak_before_the_summary():
+def test_ends_with_what_is_weak_before_the_summary_and_the_exercises():
     heads = re.findall(r"^## (.+)$", _text(), flags=re.M)
-    assert heads[-2:] == ["What is weak", "Summary"]
+    assert heads[-3:] == ["What is weak", "Summary", "Exercises"]
 
 
 # ------------------------------------------------------------------ the errata's claims

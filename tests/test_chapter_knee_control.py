@@ -14,7 +14,7 @@ import pytest
 
 from kneelib.derivations import knee as dk
 from kneelib.knee import knee_stiffness
-from kneelib.sim import knee_study as ks
+from kneelib.studies import knee_control as ks
 from kneelib.sim.knee_data import load_knee_runs
 from chapter_source import chapter_text
 
@@ -61,7 +61,7 @@ def test_chapter_cites_keys_in_the_bibliography():
 
 def test_first_cell_importing_pybullet_removes_stderr():
     first = re.findall(r"```\{code-cell\} ipython3\n(.*?)```", _text(), flags=re.S)[0]
-    assert ":tags: [remove-stderr]" in first and "kneelib.sim" in first
+    assert re.match(r":tags: \[.*\bremove-stderr\b.*\]", first) and "kneelib.sim" in first
 
 
 def test_built_page_has_its_figures_and_no_unresolved_glue(built_site):

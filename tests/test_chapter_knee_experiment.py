@@ -36,8 +36,7 @@ def test_every_glued_number_is_glued_by_a_cell_and_every_glue_is_used():
     text = _text()
     used = set(re.findall(r"\{glue:text\}`([a-z0-9_]+):", text))
     literal = set(re.findall(r"note\(\"([a-z0-9_]+)\"", text))
-    looped = {f"ke_{k}_{v}" for k in ("def", "none") for v in ("f", "m", "kf", "km", "pos", "rot", "dev")}
-    assert used and used == literal | looped
+    assert used and used == literal
 
 
 def test_cites_the_knee_model_sources_and_shows_eq_34_under_its_number():
@@ -50,13 +49,18 @@ def test_cites_the_knee_model_sources_and_shows_eq_34_under_its_number():
 def test_shows_one_scene_under_its_name_and_hides_pybullets_output():
     assert re.findall(r"show\([^\n]*?\"([a-z0-9-]+)\"", _text()) == [SCENE]
     for cell in _cells():
-        if "run_knee_experiment(" in cell or "identify_gripper(" in cell or "calibrate_pointer(" in cell:
+        if any(f"{f}(" in cell for f in ("run_knee_experiment", "compensation_cases", "identify_gripper",
+                                         "calibrate_pointer")):
             assert cell.startswith(":tags: [remove-stdout, remove-stderr]")
-    assert _cells()[1].startswith(":tags: [remove-stderr]") and "kneelib.sim" in _cells()[1]
+    # the setup cell, collapsed, imports the simulation and hides PyBullet's banner
+    assert _cells()[0].startswith(":tags: [hide-cell, remove-stderr]") and "kneelib.sim" in _cells()[0]
 
 
 def test_cells_are_short():
-    code = [re.sub(r"\A---\n.*?\n---\n", "", c, flags=re.S) for c in _cells()]   # without a figure's metadata
+    # every cell but the collapsed setup (imports) and the exercises' solutions (after "## Exercises")
+    text = _text()
+    body = re.findall(r"```\{code-cell\} ipython3\n(.*?)```", text[:text.index("## Exercises")], flags=re.S)
+    code = [re.sub(r"\A---\n.*?\n---\n", "", c, flags=re.S) for c in body[1:]]   # without a figure's metadata
     assert max(len(c.strip().splitlines()) for c in code) <= 16
 
 

@@ -13,7 +13,7 @@ import pytest
 
 from kneelib import spatial
 from kneelib.calibration import calibrate_tcp
-from kneelib.calibration import tcp_study as ts
+from kneelib.studies import tcp as ts
 from kneelib.estimation import simulate_tcp_poses
 from kneelib.sim.ft_sensor import wrench_from_bullet
 from kneelib.sim.world import make_world
@@ -79,6 +79,31 @@ def test_wrench_parallel_frames_need_no_rotation():
     np.testing.assert_allclose(m, M_K, atol=1e-9)
 
 
+def test_wrench_chapter_study_functions_reproduce_its_claims():
+    from kneelib.studies import wrench as ws
+
+    err_wrench, err_skew = ws.library_vs_derivation(200, seed=1)
+    assert err_wrench < 1e-12 and err_skew < 1e-15  # the library agrees with the lambdified eqs. 1-3
+    p_SK, R_SK, com_K = np.array([0.05, -0.03, 0.25]), spatial.rotation_about([1.0, 1.0, 0.0], np.radians(40)), \
+        [0.03, 0.01, 0.10]
+    chapter = ws.two_joint_rig(p_SK, R_SK, com_K, 2.0)
+    independent = _two_joint_rig(p_SK, R_SK, com_K, 2.0)
+    for (F, M), (F_ref, M_ref) in zip(chapter, independent):
+        np.testing.assert_allclose(F, F_ref, atol=1e-12)
+        np.testing.assert_allclose(M, M_ref, atol=1e-12)
+    (F_S, M_S), (F_K, M_K) = chapter
+    f, m = spatial.transform_wrench(F_S, M_S, p_SK)
+    np.testing.assert_allclose(R_SK.T @ m, M_K, atol=1e-9)
+    assert np.abs(f - F_K).max() > 1.0  # the page: eqs. 1-2 alone are off by several N
+
+
+def test_wrench_page_glues_what_it_shows_and_keeps_its_figure():
+    text = _text("wrench")
+    assert "ws.two_joint_rig(p_SK, R_SK, com_K, m_link)" in text
+    assert "ws.library_vs_derivation(n_points, seed=1)" in text
+    assert "name: fig-on-fig3" in text
+
+
 def test_tcp_printed_eq23_misses_the_pivot_and_the_text_form_hits_it():
     R = ts.cone_orientations(30.0, 3)
     p = ts.PIVOT - R @ ts.TOOL_OFFSET
@@ -132,8 +157,10 @@ def test_tcp_ndi_section_has_its_table_figure_citations_and_short_visible_lines(
     for key in ("thompson2020scikitsurgery", "scikitsurgerycore_pivot", "yaniv2015pivot"):
         assert key in section and f"{{{key}," in bib
     cells = re.findall(r"```\{code-cell\} ipython3\n(.*?)```", section, flags=re.S)
-    code = [c.split("---\n", 2)[2] if c.startswith("---\n") else c for c in cells]   # without the YAML header
-    assert len(code) == 4
+    shown = [c for c in cells if not c.startswith(":tags: [remove-cell]")]   # glue-only cells are off the page
+    code = [c.split("---\n", 2)[2] if c.startswith("---\n") else c for c in shown]   # without the YAML header
+    in_view = [c for c in shown if not re.match(r"(---\n)?:?tags: \[hide-input\]", c)]
+    assert len(code) == 6 and len(in_view) == 3       # three calls in view; two tables and a figure collapsed
     assert all(len(line) <= 88 for c in code for line in c.splitlines())
     assert all(len([line for line in c.splitlines() if line.strip()]) <= 15 for c in code)
     plot = [c for c in cells if "plot_pivot_triples" in c]

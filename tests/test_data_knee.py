@@ -10,7 +10,7 @@ import pytest
 from kneelib.__main__ import DATASETS
 from kneelib.sim.knee_data import COLUMNS, SEEDS, load_knee_runs, write_knee_data, write_run_csv
 from kneelib.sim.knee_protocol import run_knee_experiment
-from kneelib.sim.knee_study import CONFIGURATIONS, pose_errors, read_gain_study, summary_over_runs
+from kneelib.studies.knee_control import CONFIGURATIONS, pose_errors, read_gain_study, summary_over_runs
 from kneelib.sim.reproducibility import KNEE_RUN, KNEE_RUN_START, assert_reproduces
 from kneelib.sim.world import fast_mode
 

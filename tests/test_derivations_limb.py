@@ -365,3 +365,59 @@ def test_one_extra_pose_removes_every_spurious_solution(dim):
 def test_minimal_problem_rejects_the_wrong_number_of_poses():
     with pytest.raises(ValueError, match="exactly 4 poses"):
         uniq.minimal_univariate(arm(2, 5, 0, "general"))
+
+
+# --------------------------------------------------------------------------- the estimator (limb_estimator)
+def test_estimator_residual_covariance_is_the_librarys_closed_form_numerically_too():
+    from kneelib.derivations import limb_estimator as est
+    from kneelib.limb.uncertainty import residual_covariance
+
+    d = est.residual_covariance_derivation()
+    assert d["difference"].is_zero_matrix
+    sym = {s.name: s for s in d["C"].free_symbols}
+    values = {"sigma_p": 1e-3, "sigma_theta": 0.02, "p_w": 0.08, "q_w": 0.15, "q_e": 0.12}
+    C = np.array(d["C"].subs({sym[k]: v for k, v in values.items() if k in sym}), dtype=float)
+    f, h, u = (np.array(d["values"][k], dtype=float).ravel() for k in ("f", "h", "u"))
+    theta = [values["p_w"], values["q_w"], values["q_e"], 0.0, 0.0, 0.0, 0.3]
+    lib = residual_covariance(theta, f[None], h[None], u[None], values["sigma_p"], values["sigma_theta"])[0]
+    np.testing.assert_allclose(C, lib, rtol=1e-12, atol=1e-18)
+
+
+def test_estimator_weighted_cost_and_gauss_newton_step_derivations_close():
+    from kneelib.derivations import limb_estimator as est
+
+    cost = est.weighted_cost_derivation()
+    assert cost["difference"] == 0 and cost["correction_difference"].is_zero_matrix
+    gn = est.gauss_newton_step_derivation()
+    assert gn["difference"].is_zero_matrix
+    assert gn["M"].shape == (2, 2) and gn["r"].shape == (2, 1)
+
+
+def test_estimator_bias_derivations():
+    from kneelib.derivations import limb_estimator as est
+
+    r, sigma = sp.Symbol("r", positive=True), sp.Symbol("sigma", positive=True)
+    for dim in (2, 3):
+        assert sp.simplify(est.noisy_distance_mean(dim)["mean"] - (r + (dim - 1) * sigma**2 / (2 * r))) == 0
+    assert est.check_sphere_fit_linear(2) == 0 and est.check_sphere_fit_linear(3) == 0
+    b = est.estimating_equation_bias()
+    assert b["difference"] == 0 and b["equal_check"] == 0
+    N = sp.Symbol("N", positive=True)
+    assert sp.limit(b["equal_rest"], N, sp.oo) == 0           # the rest shrinks like 1/N
+    assert N not in b["equal_leading"].free_symbols            # the leading term does not
+
+
+def test_estimator_residuals_vanish_for_exact_data():
+    from kneelib.derivations import limb_estimator as est
+
+    g = est.lines_residuals(3)
+    F, f, h = sp.Matrix([1, 2, 2]), sp.Matrix([sp.Rational(1, 3), sp.Rational(2, 3), sp.Rational(2, 3)]), \
+        sp.Matrix([sp.Rational(2, 3), sp.Rational(-2, 3), sp.Rational(1, 3)])
+    p_w, q_w, q_e, r_e = sp.Rational(1, 10), sp.Rational(3, 20), sp.Rational(1, 8), sp.Rational(3, 10)
+    u = sp.Matrix([0, sp.Rational(3, 5), sp.Rational(4, 5)])
+    S = F - q_e * f - r_e * u
+    H = F + q_w * f + p_w * h
+    subs = dict(zip(limb.point("f", 3), F)) | dict(zip(limb.point("h", 3), H)) | dict(zip(limb.point("s", 3), S))
+    subs |= dict(zip(limb.direction("forearm", 3), f)) | dict(zip(limb.direction("hand", 3), h))
+    subs |= {limb.length("p_w"): p_w, limb.length("q_w"): q_w, limb.length("q_e"): q_e, limb.length("r_e"): r_e}
+    assert g.subs(subs).applyfunc(sp.simplify).is_zero_matrix

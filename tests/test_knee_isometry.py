@@ -1,4 +1,4 @@
-"""The isometry map (kneelib.knee.isometry) and its studies (kneelib.knee.isometry_study), against known truths.
+"""The isometry map (kneelib.knee.isometry) and its studies (kneelib.studies.acl), against known truths.
 
 Truths the tests know without the code under test: a point on a pure hinge's axis keeps its distance to every point
 of the other bone; distances between points; a brute-force search on a fine grid; Hefzy & Grood's (1986) finding
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from kneelib.knee import KneeAnatomy, ligament_length, passive_pose
-from kneelib.knee import isometry_study as iso
+from kneelib.studies import acl as iso
 from kneelib.knee.isometry import (NOTCH_Y, NOTCH_Z, graft_lengths, isometry_map, length_change, map_from_lengths,
                                    notch_grid, refine_best)
 from kneelib.spatial import random_rotations
@@ -233,3 +233,25 @@ def test_optimum_spread_of_a_symmetric_cross():
     np.testing.assert_allclose(s.centre, 0.0, atol=1e-18)
     assert s.rms == pytest.approx(1e-3) and s.worst == pytest.approx(1e-3)
     np.testing.assert_allclose(s.offset, [0.0, 2e-3, np.sqrt(2) * 1e-3, np.sqrt(2) * 1e-3])
+
+
+def test_optimum_stability_matches_the_maps_it_is_built_from():
+    from kneelib.knee.digitiser import DATA_SHEET
+    from kneelib.sim import knee_scan as ks
+    from kneelib.sim.knee_data import load_knee_runs
+
+    runs, scans = load_knee_runs()[:2], ks.scan_specimen()
+    poses = [ks.sensor_poses(r["q"]) for r in runs]
+    s = iso.optimum_stability(runs, scans, poses, 2)
+    for k, (run, P) in enumerate(zip(runs, poses)):
+        true = isometry_map(run["R_actual"], run["p_actual"])
+        meas = ks.measured_isometry_map(run, scans, ks.register_run(k + 1, scans), poses=P)
+        np.testing.assert_allclose(s.true_best[k], true.best, atol=1e-15)
+        np.testing.assert_allclose(s.measured_best[k], meas.best, atol=1e-15)
+        change = length_change(graft_lengths(run["R_actual"], run["p_actual"], meas.best[None], T_MID))[0]
+        assert s.measured_change[k] == pytest.approx(change, abs=1e-15)
+        assert s.best_change[k] == pytest.approx(true.best_change, abs=1e-15)
+    noisy = ks.scan_specimen(DATA_SHEET, noise_seed=2)
+    best = ks.measured_isometry_map(runs[0], noisy, ks.register_run(1, noisy), poses=poses[0]).best
+    np.testing.assert_allclose(s.noisy_best[1], best, atol=1e-15)
+    assert s.noisy_change.shape == (2,) and np.all(s.noisy_change >= s.best_change[0] - 1e-12)

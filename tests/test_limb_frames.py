@@ -498,3 +498,60 @@ def test_forearm_roll_turns_the_forearm_and_hand_frames_about_the_forearm_axis_a
     turn = np.einsum("nji,njk->nik", plain["R_WFa"], rolled["R_WFa"])  # about the forearm's own y by 0.4 rad
     np.testing.assert_allclose(turn[:, :, 1], np.tile([0.0, 1.0, 0.0], (5, 1)), atol=1e-12)
     np.testing.assert_allclose(np.arccos((np.trace(turn, axis1=1, axis2=2) - 1) / 2), 0.4, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- a shoulder centre known from elsewhere
+def _one_plane(seed, n=60, shoulder=(0.0, 0.0, 0.0)):
+    """Noisy frames of one recording in which the upper arm only elevates in one plane (fixed plane of elevation
+    and axial rotation; the elbow flexes, the forearm pronates): the shoulder centre is free along the plane's
+    normal. Returns ``(data, truth)``."""
+    rng = np.random.default_rng(seed)
+    q, roll = random_joint_angles(n, rng), rng.uniform(-1, 1, n)
+    q[:, 0], q[:, 2] = 0.6, -0.3
+    model = ArmModel(PATIENT, p_WSh=shoulder)
+    X = tcp_poses(model, q, forearm_roll=roll)
+    fk = model.joint_centres(q, roll)
+    Rf, pf = perturb_frames(*X["forearm"], SIGMA_P, SIGMA_THETA, rng)
+    Rh, ph = perturb_frames(*X["hand"], SIGMA_P, SIGMA_THETA, rng)
+    return [Rf, pf, Rh, ph], {"elbows": fk["elbow"], "wrists": fk["wrist"], "shoulder": np.asarray(shoulder)}
+
+
+def test_a_one_plane_motion_is_refused_alone_and_fitted_with_a_known_shoulder_centre():
+    """A reaching movement in one plane leaves the shoulder free along the plane's normal, so the fit refuses it;
+    with the centre known to 5 mm per axis (a calibration movement, a trunk marker) it recovers the arm to the
+    noise's scale (the standard errors it states, within 4 of them, and at most 5 mm)."""
+    data, truth = _one_plane(40)
+    with pytest.raises(ValueError, match="undetermined"):
+        reconstruct_arm_from_frames(*data, shoulder="fixed")
+    rng = np.random.default_rng(41)
+    centre = truth["shoulder"] + rng.normal(0.0, 0.005, 3)
+    arm = reconstruct_arm_from_frames(*data, shoulder="fixed", shoulder_centre=(centre, 0.005))
+    assert arm.status != "misfit", arm.status_reason
+    forearm = np.linalg.norm(truth["wrists"][0] - truth["elbows"][0])
+    upper = np.linalg.norm(truth["elbows"][0] - truth["shoulder"])
+    err = abs(arm.forearm_length - forearm)
+    assert err <= max(4 * arm.std_errors["forearm_length"], 1e-4) and err < 5e-3
+    assert abs(arm.upper_arm_length - upper) < 5e-3
+    assert np.sqrt(np.mean(np.sum((arm.elbows - truth["elbows"]) ** 2, axis=1))) < 5e-3
+
+
+def test_a_wrong_shoulder_centre_is_a_misfit_that_names_it():
+    """The centre stated 6 cm from the true one at 5 mm per axis: the prior's own chi-square catches it."""
+    data, truth = _one_plane(42)
+    arm = reconstruct_arm_from_frames(*data, shoulder="fixed",
+                                      shoulder_centre=(truth["shoulder"] + [0.0, 0.06, 0.0], 0.005))
+    assert arm.status == "misfit"
+    assert "from the stated shoulder_centre" in arm.status_reason
+
+
+@pytest.mark.parametrize("bad", [([0.0, 0.0], 0.01), ([0.0, 0.0, np.nan], 0.01), ([0.0, 0.0, 0.0], -1.0), 0.01])
+def test_a_malformed_shoulder_centre_is_refused_with_the_form_it_needs(bad):
+    data, _ = _one_plane(43, n=20)
+    with pytest.raises(ValueError, match=r"shoulder_centre must be \(centre \(3,\) m"):
+        reconstruct_arm_from_frames(*data, shoulder_centre=bad)
+
+
+def test_the_lines_model_takes_no_shoulder_centre():
+    data, _ = _one_plane(44, n=20)
+    with pytest.raises(ValueError, match="prior of model='frames'"):
+        reconstruct_arm_from_frames(*data, model="lines", shoulder_centre=([0.0, 0.0, 0.0], 0.01))

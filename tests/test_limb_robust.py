@@ -1,6 +1,6 @@
 """Standard errors under slow (correlated) noise: the sandwich covariance of the weighted fit
 (kneelib.limb.uncertainty.slow_noise_covariance, ArmReconstruction.std_errors_robust), the session-design bound
-(arm_slow_bound, kneelib.limb.study.design_bound) and the streaming estimator's status.
+(arm_slow_bound, kneelib.studies.arm_streams.design_bound) and the streaming estimator's status.
 
 Truth: the model arm moving through the therapy session at 25 Hz (every 20th pose of the 500 Hz movements), its
 lines perturbed by slow noise of the orthosis-slack kind: every component (point translations, direction rotations)
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from kneelib.limb import model as lm
-from kneelib.limb import study as st
+from kneelib.studies import arm_streams as st
 from kneelib.limb.model import Measurements
 from kneelib.limb.reconstruct import reconstruct_arm
 from kneelib.limb.streaming import StreamingArmEstimator

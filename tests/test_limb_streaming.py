@@ -137,7 +137,7 @@ def test_streaming_keeps_the_true_valley_on_the_recorded_side_reach(patient):
     from pathlib import Path
 
     from kneelib.limb import model as lm
-    from kneelib.limb import study as st
+    from kneelib.studies import arm_streams as st
     from kneelib.sim import rehab
 
     path = Path(__file__).resolve().parents[1] / "data" / "arm" / f"{rehab.stream_name(patient, 'side_reach')}.csv"

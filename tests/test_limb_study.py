@@ -1,4 +1,4 @@
-"""kneelib.limb.study: errors against the truth, nominal values and spreads, settling, streaming vs batch, angles."""
+"""kneelib.studies.arm_streams: errors against the truth, nominal values and spreads, settling, streaming vs batch, angles."""
 
 from types import SimpleNamespace
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kneelib.limb import model as lm
-from kneelib.limb import study as st
+from kneelib.studies import arm_streams as st
 from kneelib.limb.model import Measurements
 from kneelib.limb.uncertainty import perturb_lines
 from kneelib.spatial import rotation_about

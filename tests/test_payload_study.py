@@ -1,4 +1,4 @@
-"""kneelib.calibration.payload_study: orientation design, expected accuracy and Monte Carlo studies."""
+"""kneelib.studies.payload: orientation design, expected accuracy and Monte Carlo studies."""
 
 from dataclasses import replace
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kneelib.calibration import identify_payload
-from kneelib.calibration import payload_study as ps
+from kneelib.studies import payload as ps
 from kneelib.calibration.payload import reduced_torque_system
 from kneelib.estimation import payload_crb, simulate_payload_readings
 from kneelib.spatial import random_rotations
@@ -210,3 +210,40 @@ def test_compensation_rms_is_zero_for_a_perfect_estimate_and_not_for_a_wrong_mas
 def test_html_table_needs_one_cell_per_column():
     with pytest.raises(ValueError, match="one cell per column"):
         html_table(["a", "b"], [[1]])
+
+
+def test_library_reduced_blocks_equal_the_lambdified_eq18_of_the_derivation():
+    # book/payload.md, eqs. (16)-(18): reduced_torque_system (method="paper") builds the blocks SymPy extracts
+    import sympy as sp
+
+    from kneelib.derivations import centre_of_gravity as dc
+    from kneelib.derivations.symbols import vector
+
+    F_a, F_b, M_a, M_b = dc.eq18_blocks()
+    F_syms = [x for i in (1, 2, 3) for x in vector("F_comp", i)]
+    M_syms = [x for i in (1, 2, 3) for x in vector("M_meas", i)]
+    blocks = sp.lambdify([F_syms, M_syms], [F_a, F_b, M_a, M_b])
+    rng = np.random.default_rng(18)
+    for _ in range(100):
+        Fc, Mm = rng.normal(size=(3, 3)) * 13, rng.normal(size=(3, 3))
+        for ref, lib in zip(blocks(Fc.ravel(), Mm.ravel()), reduced_torque_system(Fc, Mm)):
+            np.testing.assert_allclose(np.squeeze(ref), lib, atol=1e-12)
+
+
+def test_paper_cases_of_the_erratum_on_eq16_are_singular_but_the_reversed_order_is_not():
+    cases = ps.paper_cases()
+    singular = [k for k in ps.PAPER_CASES if k != "down, towards y, towards x"]
+    assert all(abs(cases[k]) < 1e-12 for k in singular), cases
+    assert abs(cases["down, towards y, towards x"]) > 0.2
+
+
+def test_low_spread_warning_names_the_expected_errors_and_is_silent_at_large_tilt():
+    message = ps.low_spread_warning(15.0)
+    assert "spread gravity only" in message and "mm RMS" in message
+    assert ps.low_spread_warning(60.0) == ""
+
+
+def test_the_torque_reading_does_not_depend_on_where_the_sensor_is():
+    # book/payload.md, note on eq. (5): 10 cm apart, same orientation
+    out = ps.torque_at_two_positions([0.1, 0.0, 0.0])
+    assert out["change"] < 1e-5 and out["if_r_moved"] > 1.0

@@ -1,10 +1,10 @@
-"""kneelib.calibration.tcp_study: Monte Carlo accuracy of the TCP estimators against closed forms and the CRB."""
+"""kneelib.studies.tcp: Monte Carlo accuracy of the TCP estimators against closed forms and the CRB."""
 
 import numpy as np
 import pytest
 
 from kneelib.calibration import calibrate_tcp
-from kneelib.calibration import tcp_study as ts
+from kneelib.studies import tcp as ts
 from kneelib.estimation import simulate_tcp_poses
 from kneelib.spatial import random_rotations, rotation_about
 

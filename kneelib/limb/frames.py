@@ -222,6 +222,64 @@ def shoulder_prior(n_shoulders, shoulder_sd, n_params=None):
     return P, np.zeros(3 * K)
 
 
+def check_shoulder_centre(shoulder_centre):
+    """``shoulder_centre`` as ``(centre (3,) m, sd m)``, or None.
+
+    >>> check_shoulder_centre(([0, 0, 1.4], 0.02))
+    (array([0. , 0. , 1.4]), 0.02)
+    >>> check_shoulder_centre(([0, 0, 1.4], 0))
+    Traceback (most recent call last):
+    ...
+    ValueError: shoulder_centre must be (centre (3,) m in the world, sd m > 0 per axis): a shoulder centre known from elsewhere (a calibration movement, a marker on the trunk) and how well, got ([0, 0, 1.4], 0)
+    """
+    if shoulder_centre is None:
+        return None
+    try:
+        c, sd = shoulder_centre
+        c, sd = np.asarray(c, dtype=float), float(sd)
+        ok = c.shape == (3,) and np.all(np.isfinite(c)) and np.isfinite(sd) and sd > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError("shoulder_centre must be (centre (3,) m in the world, sd m > 0 per axis): a shoulder "
+                         "centre known from elsewhere (a calibration movement, a marker on the trunk) and how "
+                         f"well, got {shoulder_centre!r}")
+    return c, sd
+
+
+def centre_prior(n_shoulders, shoulder_centre, n_params=None):
+    """Rows of a prior on the shoulders' common centre, ``(P (3, p), b (3,))``: ``P theta - b = (mean_k s_k -
+    c) / sd`` for ``shoulder_centre = (c, sd)``, the centre known from elsewhere (module doc). With the rows of
+    :func:`shoulder_prior` they fix ``s_0`` (which those leave free); alone (one shoulder) they pull it to ``c``.
+
+    >>> P, b = centre_prior(2, ([0.0, 0.0, 1.0], 0.01))
+    >>> P.shape, P @ np.r_[np.zeros(10), 0, 0, 1.02, 0, 0, 1.0] - b        # mean 1 cm above: one sd
+    ((3, 16), array([0., 0., 1.]))
+    """
+    K = int(n_shoulders)
+    c, sd = shoulder_centre
+    p = 10 + 3 * K if n_params is None else int(n_params)
+    P = np.zeros((3, p))
+    P[:, 10:10 + 3 * K] = np.kron(np.full((1, K), 1.0 / K), np.eye(3)) / sd
+    return P, np.asarray(c, dtype=float) / sd
+
+
+def _priors(K, opts):
+    """The prior rows of a fit with K shoulders under ``opts`` (tie and centre), their degrees of freedom and
+    the number of centre rows (last), or ``(None, 0, 0)``."""
+    sd, centre = opts.get("shoulder_sd"), opts.get("shoulder_centre")
+    blocks, dof = [], 0
+    if sd is not None and K > 1:
+        blocks.append(shoulder_prior(K, sd))
+        dof += 3 * K - 3                      # 3K rows, 3 parameters s_0 (profiled)
+    if centre is not None:
+        blocks.append(centre_prior(K, centre))
+        dof += 3
+    if not blocks:
+        return None, 0, 0
+    return (np.vstack([b[0] for b in blocks]), np.concatenate([b[1] for b in blocks])), dof, 3 * (centre is not None)
+
+
 def pack_frames(wrist_in_forearm, wrist_in_hand, elbow_in_forearm, upper_arm_length, shoulders):
     """Parameter vector ``theta`` (10 + 3K,) of :func:`frames_layout`.
 
@@ -638,11 +696,14 @@ def _mm(x):
 def _fit(data, labels, K, theta0, opts, axis=None):
     system = frames_system(*data, labels, K, opts["sigma_p"], opts["sigma_theta"])
     constraint = None if axis is None else elbow_axis_constraint(theta0, axis)
-    sd = opts.get("shoulder_sd")
-    prior = shoulder_prior(K, sd) if sd is not None and K > 1 else None
+    prior, dof, n_centre = _priors(K, opts)
     fit = gauss_newton(theta0, system, loss=opts["loss"], scale=opts["loss_scale"], constraint=constraint,
                        prior=prior)
-    fit["prior_dof"] = 3 * K - 3 if prior is not None else 0    # 3K rows, 3 parameters s_0 (profiled)
+    fit["prior_dof"] = dof
+    fit["centre_chi2"] = 0.0
+    if n_centre:
+        r = prior[0][-n_centre:] @ fit["theta"] - prior[1][-n_centre:]
+        fit["centre_chi2"] = float(r @ r)
     return fit
 
 
@@ -717,15 +778,27 @@ def misfit_checks(fit, data, opts):
     dof = 4 * n + prior_dof - n_free
     p, bad = chi_square_test(chi2, dof, opts["alpha"])
     reasons = []
-    if prior_dof:
-        pp, bad_p = chi_square_test(prior_chi2, prior_dof, opts["alpha"])
+    centre_chi2 = fit.get("centre_chi2", 0.0)
+    if opts.get("shoulder_centre") is not None:
+        pc, bad_c = chi_square_test(centre_chi2, 3, opts["alpha"])
+        if bad_c:
+            c, sd_c = opts["shoulder_centre"]
+            S = unpack_frames(fit["theta"])["shoulders"]
+            reasons.append(
+                f"the shoulder centre lies {_mm(float(np.linalg.norm(S.mean(axis=0) - c)))} from the stated "
+                f"shoulder_centre, more than its sd = {_mm(sd_c)} per axis allows (chi-square "
+                f"{centre_chi2:.4g} for 3 degrees of freedom, p = {pc:.2g}): the centre stated is not this "
+                "subject's, or the trunk moved since it was measured; measure it again, or state a larger sd")
+    tie_chi2, tie_dof = prior_chi2 - centre_chi2, prior_dof - 3 * (opts.get("shoulder_centre") is not None)
+    if tie_dof:
+        pp, bad_p = chi_square_test(tie_chi2, tie_dof, opts["alpha"])
         if bad_p:
             S = unpack_frames(fit["theta"])["shoulders"]
             d = np.linalg.norm(S - S.mean(axis=0), axis=1)
             reasons.append(
                 "the shoulders move between recordings more than shoulder_sd = "
                 f"{_mm(opts['shoulder_sd'])} per axis states: they lie {_mm(float(np.sqrt(np.mean(d**2))))} RMS (up to {_mm(d.max())}) from "
-                f"their common centre (chi-square {prior_chi2:.4g} for {prior_dof} degrees of freedom, "
+                f"their common centre (chi-square {tie_chi2:.4g} for {tie_dof} degrees of freedom, "
                 f"p = {pp:.2g}); "
                 "state a larger shoulder_sd (or None: free shoulders), or strap the trunk")
     if robust and (~mask).mean() > MAX_OUTLIER_FRACTION:
@@ -839,7 +912,8 @@ def _weaknesses(se, K, tied=False):
 
 
 def frames_fit(R_WF, p_WF, R_WH, p_WH, *, segments=None, shoulder="per_segment", shoulder_sd=SHOULDER_SD,
-               sigma_p=SIGMA_P, sigma_theta=SIGMA_THETA, loss="linear", loss_scale=None, alpha=GOF_ALPHA):
+               sigma_p=SIGMA_P, sigma_theta=SIGMA_THETA, loss="linear", loss_scale=None, alpha=GOF_ALPHA,
+               shoulder_centre=None):
     """The frames model's estimate and its checks: an :class:`~kneelib.limb.common.ArmReconstruction` with
     ``model="frames"`` (the work of :func:`reconstruct_arm_from_frames`, which validates the options).
 
@@ -867,7 +941,7 @@ def frames_fit(R_WF, p_WF, R_WH, p_WH, *, segments=None, shoulder="per_segment",
     tied = sd is not None and K > 1
     opts = {"sigma_p": float(sigma_p), "sigma_theta": float(sigma_theta), "loss": loss, "loss_scale": loss_scale,
             "alpha": float(alpha), "labels": labels, "n_shoulders": K, "shoulder": shoulder, "axis": None,
-            "shoulder_sd": sd}
+            "shoulder_sd": sd, "shoulder_centre": check_shoulder_centre(shoulder_centre)}
     (w_F, w_H), _ = wrist_start(R_WF, p_WF, R_WH, p_WH)
     one = np.zeros(N, dtype=int)
     e_F, L, S = elbow_start(R_WF, p_WF, one, 1)
@@ -879,7 +953,8 @@ def frames_fit(R_WF, p_WF, R_WH, p_WH, *, segments=None, shoulder="per_segment",
         fit = _fit(data, labels, K, _expand(fit["theta"], one, labels, K), opts)
     ambiguities = []
     G_noise = noise_gram(fit["theta"], data, labels, K, sigma_p, sigma_theta)
-    prior_info = (lambda P: P.T @ P)(shoulder_prior(K, sd)[0]) if tied else None
+    prior, _, _ = _priors(K, opts)
+    prior_info = prior[0].T @ prior[0] if prior is not None else None
     free = undetermined_directions(fit["info"], fit["null"], K, G_noise, prior_info)
     for kind, v, se in free:
         if kind == "wrist":
@@ -1033,7 +1108,8 @@ def _lines_from_frames(data, forearm_axis, hand_axis, segments, shoulder, opts):
 
 def reconstruct_arm_from_frames(R_WF, p_WF, R_WH, p_WH, *, model="frames", segments=None, shoulder="per_segment",
                                 shoulder_sd=SHOULDER_SD, forearm_axis=None, hand_axis=None, sigma_p=SIGMA_P,
-                                sigma_theta=SIGMA_THETA, loss="linear", loss_scale=None, alpha=GOF_ALPHA):
+                                sigma_theta=SIGMA_THETA, loss="linear", loss_scale=None, alpha=GOF_ALPHA,
+                                shoulder_centre=None):
     """Shoulder, elbow and wrist centres and segment lengths from the two robots' full TCP (or cuff) frames.
 
     Parameters:
@@ -1061,6 +1137,12 @@ def reconstruct_arm_from_frames(R_WF, p_WF, R_WH, p_WH, *, model="frames", segme
         movements), so that a recording in which the upper arm barely moves takes the common centre instead of
         being refused. ``None`` (or ``np.inf``): free shoulders per recording (a recording that leaves its
         shoulder undetermined raises).
+    ``shoulder_centre``
+        ``(centre (3,) m, sd m)``, model="frames" only: the shoulders' common centre known from elsewhere (a
+        calibration movement of the same session, a marker on the trunk), a prior ``mean_k s_k ~ N(centre, sd²
+        I)`` (:func:`centre_prior`). A recording that moves the upper arm in one plane only, which leaves the
+        centre undetermined along the plane's normal, is then fitted; the misfit checks test the centre
+        against the prior. Default None: the data alone place the shoulder.
     ``sigma_p``, ``sigma_theta``
         the stated noise of the TCP positions (m, per axis) and orientations (rad, per axis). They set the weights,
         the standard errors and the goodness-of-fit test (the defaults are :data:`~kneelib.limb.uncertainty.SIGMA_P`,
@@ -1101,17 +1183,21 @@ def reconstruct_arm_from_frames(R_WF, p_WF, R_WH, p_WH, *, model="frames", segme
     if not (0 < alpha < 1):
         raise ValueError(f"alpha must be a significance level in (0, 1), got {alpha!r}")
     data = check_frames(R_WF, p_WF, R_WH, p_WH)
+    if model == "lines" and shoulder_centre is not None:
+        raise ValueError("shoulder_centre is a prior of model='frames'; the lines model places the shoulder "
+                         "from the data alone")
     if model == "lines":
         opts = {"sigma_p": float(sigma_p), "sigma_theta": float(sigma_theta), "loss": loss, "loss_scale": loss_scale,
                 "alpha": float(alpha)}
         return _lines_from_frames(data, forearm_axis, hand_axis, segments, shoulder, opts)
     return frames_fit(*data, segments=segments, shoulder=shoulder, shoulder_sd=check_shoulder_sd(shoulder_sd),
-                      sigma_p=sigma_p, sigma_theta=sigma_theta, loss=loss, loss_scale=loss_scale, alpha=alpha)
+                      sigma_p=sigma_p, sigma_theta=sigma_theta, loss=loss, loss_scale=loss_scale, alpha=alpha,
+                      shoulder_centre=check_shoulder_centre(shoulder_centre))
 
 
 __all__ = [
     "EIG_FLOOR", "MAX_OUTLIER_FRACTION", "MIN_POSES", "MIN_SEGMENT_POSES", "SHOULDER_MODES", "SHOULDER_SD",
-    "UNDETERMINED_SE", "check_shoulder_sd", "shoulder_prior",
+    "UNDETERMINED_SE", "centre_prior", "check_shoulder_centre", "check_shoulder_sd", "shoulder_prior",
     "WEAK_SE", "check_frames", "elbow_axis_constraint", "elbow_start", "frames_covariances", "frames_crb",
     "frames_fit", "frames_jacobian", "frames_layout", "frames_residual_covariance", "frames_residuals",
     "frames_system", "misfit_checks", "noise_gram", "check_upper_arm_moves", "MAX_NOISE_FRACTION", "NOISE_DRAWS",

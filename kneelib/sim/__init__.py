@@ -13,7 +13,7 @@ Modules: ``world`` (one headless client per experiment), ``arm`` (URDF from the 
 ``payload_procedure`` (the paper's automatic procedure), ``scene`` (link geometry for 3-D drawings); the knee
 experiment: ``knee_rig`` (the femur in the gripper, the knee's wrench applied every step), ``knee_control`` (Fujie's
 hybrid force/position control in the knee frame), ``knee_protocol`` (the paper's steps 1-4 and a whole run),
-``knee_data`` (the ten recorded runs), ``knee_study`` (their summaries and the gain study); ``robots`` and
+``knee_data`` (the ten recorded runs; their summaries and the gain study are in :mod:`kneelib.studies`); ``robots`` and
 ``rehab`` (the dual-arm rehabilitation cell of Part II).
 """
 

@@ -87,7 +87,7 @@ class SafetyStop(RuntimeError):
     >>> from kneelib.knee.bones import KneeSpecimen
     >>> from kneelib.sim.knee_protocol import femur_payload, identify_gripper
     >>> from kneelib.sim.knee_rig import RigSpec, build_knee_rig, run_conditions
-    >>> from kneelib.sim.knee_study import knee_in_sensor
+    >>> from kneelib.studies.knee_control import knee_in_sensor
     >>> from kneelib.sim.world import make_world
     >>> c, (R_SK, p_SK) = run_conditions(1), knee_in_sensor(1)
     >>> payload = femur_payload(identify_gripper(c), KneeSpecimen(), R_SK, p_SK, RigSpec(), np.random.default_rng(0))
@@ -119,7 +119,7 @@ class KneeController:
     >>> from kneelib.knee.bones import KneeSpecimen
     >>> from kneelib.sim.knee_protocol import femur_payload, identify_gripper
     >>> from kneelib.sim.knee_rig import RigSpec, build_knee_rig, run_conditions
-    >>> from kneelib.sim.knee_study import knee_in_sensor
+    >>> from kneelib.studies.knee_control import knee_in_sensor
     >>> from kneelib.sim.world import make_world
     >>> c, (R_SK, p_SK) = run_conditions(1), knee_in_sensor(1)
     >>> payload = femur_payload(identify_gripper(c), KneeSpecimen(), R_SK, p_SK, RigSpec(), np.random.default_rng(0))

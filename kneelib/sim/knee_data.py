@@ -116,7 +116,7 @@ def write_knee_data(out, *, fast=False, log=print, seeds=SEEDS):
         log(f"  run {seed:2d}: {len(run.flexion)} poses, {runs[-1]['wall_time_s']} s wall, "
             f"real-time factor {runs[-1]['real_time_factor']}")
     if not fast:  # the gain study is a separate experiment; short data sets leave it out
-        from kneelib.sim.knee_study import GAIN_FACTORS, gain_study, write_gain_study
+        from kneelib.studies.knee_control import GAIN_FACTORS, gain_study, write_gain_study
 
         t0 = time.perf_counter()
         paths.append(write_gain_study(out / "gain_study.csv", gain_study(GAIN_FACTORS)))

@@ -283,7 +283,7 @@ def measured_isometry_map(run, scans, reg, *, anatomy=None, poses=None, **grid):
 def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bundle="mid"):
     """Where the ACL length error of each recorded pose comes from, signed, (runs, poses) arrays in m.
 
-    Swaps one simulated truth in at a time (:func:`kneelib.knee.isometry_study.error_sources`): ``"both"`` measured
+    Swaps one simulated truth in at a time (:func:`kneelib.studies.acl.error_sources`): ``"both"`` measured
     minus true; ``"registration"`` the registered insertions at the true sensor poses; ``"robot pose"`` the true
     insertions at the measured sensor poses; ``"digitiser only"`` the registration to the *true* calibration points
     (only the digitiser's error left). ``runs`` as from :func:`kneelib.sim.knee_data.load_knee_runs`, ``seeds``
@@ -297,7 +297,7 @@ def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bu
     >>> bool(np.abs(src["digitiser only"]).max() < np.abs(src["both"]).max())   # the digitiser alone: least
     True
     """
-    from kneelib.knee.isometry_study import error_sources, sensor_in_base
+    from kneelib.studies.acl import error_sources, sensor_in_base
 
     a = KneeAnatomy()
     seeds = range(1, len(runs) + 1) if seeds is None else seeds

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from kneelib import mocap
+from kneelib.limb.frames import SHOULDER_SD
 from kneelib.spatial import rotation_angle
 
 REPO = Path(__file__).resolve().parents[2]
@@ -42,6 +43,9 @@ SOURCE_ENV = "KNEELIB_UE_ADL"  # where the original repository (or its subject f
 
 # Targets of a reconstruction against the landmark reference, per subject (m): see subject_targets.
 TARGETS = {"elbow_rms": 0.020, "wrist_rms": 0.015, "forearm_length_error": 0.015, "forearm_task_spread": 0.005}
+# m per axis: how well the other tasks' shoulder centre is taken to hold for a task (task_fits(centre_sd=...)):
+# the library's SHOULDER_SD, the shoulder girdle's motion between movements, stated before any fit
+TASK_CENTRE_SD = SHOULDER_SD
 
 
 # --------------------------------------------------------------------------- data
@@ -542,12 +546,13 @@ def run_lines_model(arm):
     return _attempt(lambda: limb.reconstruct_arm(*lines(arm), segments=list(arm.segments), sample_rate=arm.rate))
 
 
-def run_frames_model(arm, shoulder="per_segment"):
+def run_frames_model(arm, shoulder="per_segment", shoulder_centre=None):
     """The frames model (wrist fixed in both cuffs, elbow fixed in the forearm cuff on a sphere about a shoulder
     fixed per recording, tied to a common centre by the library's default prior ``shoulder_sd``, or overall),
     under the library's noise model of a cuff (its defaults sigma_p, sigma_theta;
-    ``arm.noise`` is what the clusters measure). Returns an :class:`Outcome` (status "refused" with the reason when the
-    library has no frames model yet).
+    ``arm.noise`` is what the clusters measure). ``shoulder_centre``: ``(centre, sd)`` (m), the common centre
+    known from elsewhere, passed on to the library. Returns an :class:`Outcome` (status "refused" with the reason
+    when the library refuses the motion).
 
     >>> o = run_frames_model(_demo("D", 1), "fixed")
     >>> o.status, 0.15 < o.result.forearm_length < 0.30
@@ -558,16 +563,38 @@ def run_frames_model(arm, shoulder="per_segment"):
     if not frames_available():
         return Outcome(None, "refused", "kneelib.limb has no reconstruct_arm_from_frames")
     return _attempt(lambda: limb.reconstruct_arm_from_frames(
-        arm.R_WF, arm.p_WF, arm.R_WH, arm.p_WH, model="frames", segments=list(arm.segments), shoulder=shoulder))
+        arm.R_WF, arm.p_WF, arm.R_WH, arm.p_WH, model="frames", segments=list(arm.segments), shoulder=shoulder,
+        shoulder_centre=shoulder_centre))
 
 
-def task_fits(arm, shoulder="per_segment"):
+def task_fits(arm, shoulder="per_segment", centre_sd=None, alone=None):
     """The frames model on each task's five trials alone: dict task letter -> :class:`Outcome`.
+
+    ``centre_sd`` (m per axis): a task whose trials alone leave the shoulder centre undetermined (a reach) is
+    fitted again with the centre that the other tasks place (the frames model on their trials together) as a
+    prior of that standard deviation, as a cell would use the centre of an earlier calibration movement; tasks
+    that place their own shoulder keep their fit. ``alone``: this function's result without ``centre_sd``, if
+    already computed. Default None: each task alone.
 
     >>> list(task_fits(_demo("D", 2)))
     ['D']
     """
-    return {str(t): run_frames_model(restrict(arm, t), shoulder) for t in dict.fromkeys(arm.task)}
+    tasks = list(dict.fromkeys(arm.task))
+    out = dict(alone) if alone is not None else {str(t): run_frames_model(restrict(arm, t), shoulder)
+                                                   for t in tasks}
+    if centre_sd is None:
+        return out
+    for t in tasks:
+        if out[str(t)].result is not None:
+            continue
+        rest = [u for u in tasks if u != t]
+        others = run_frames_model(restrict(arm, rest), shoulder) if rest else Outcome(None, "refused", "none")
+        if others.result is None:
+            out[str(t)] = Outcome(None, "refused", f"{out[str(t)].reason}; and the other tasks place no "
+                                  f"shoulder centre either ({others.reason})")
+            continue
+        out[str(t)] = run_frames_model(restrict(arm, t), shoulder, (others.result.shoulder, float(centre_sd)))
+    return out
 
 
 def std_error(rec, key):
@@ -640,7 +667,7 @@ def status_table(outcomes):
     |---|---|---|---|---|---|---|
     | x | refused | - | - | - | - | - |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     rows = []
     for label, (arm, o) in outcomes.items():
@@ -663,7 +690,7 @@ def recordings_table(trials, arms):
     >>> print(recordings_table({"ADL002": load_subject("ADL002")}, {"ADL002": _demo()}).splitlines()[2])
     | ADL002 | 20 | 2469 | 20 | 0 | 0.38 / 2.7 | 0.36 | 226.0 |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     rows = []
     for s, arm in arms.items():
@@ -703,7 +730,7 @@ def task_table(fits, arms):
     >>> print(task_table({"S": {"F": Outcome(None, "refused")}}, {}).splitlines()[-1])
     | S | reach forward | refused | - | - | - | - |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     rows = []
     for s, per_task in fits.items():
@@ -732,7 +759,7 @@ def wrist_offset_table(arms, overall, per_task):
     >>> print(wrist_offset_table({"S": a}, {"S": o}, {"S": {"D": o}}).splitlines()[0])
     | subject | fit | along (distal +) | radial | dorsal | distance | styloid midpoint, forearm vs hand cluster |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     rows = []
     for s, arm in arms.items():
@@ -754,7 +781,7 @@ def target_table(targets):
     >>> print(target_table(t).splitlines()[-1])
     | status (overall; per task) | ok | refused; F refused |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     names = {"elbow_rms": "elbow RMS", "wrist_rms": "wrist RMS", "forearm_length_error": "forearm length error",
              "forearm_task_spread": "forearm length, range over tasks"}
@@ -793,7 +820,7 @@ def turn_table(turn):
     >>> print(turn_table({("S", t): 0.1 for t in TASKS}).splitlines()[-1])
     | S | 5.7 | 5.7 | 5.7 | 5.7 |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     subjects = list(dict.fromkeys(s for s, _ in turn))
     rows = [[s] + [f"{np.degrees(turn[(s, t)]):.1f}" for t in TASKS] for s in subjects]
@@ -808,7 +835,7 @@ def upper_sensor_table(arms, score):
     >>> print(upper_sensor_table({"ADL002": a}, {"ADL002": (a.elbow_ref, 0.005)}).splitlines()[-1])
     | ADL002 | 0.0 | 5.0 |
     """
-    from kneelib.limb.study import markdown_table
+    from kneelib.viz.notebook import markdown_table
 
     rows = [[s, _mm(rms(E - arms[s].elbow_ref)), _mm(g)] for s, (E, g) in score.items()]
     return markdown_table(["subject", "elbow RMS vs reference (mm)", "fit residual (mm)"], rows)
@@ -816,13 +843,14 @@ def upper_sensor_table(arms, score):
 
 def published_table(arms, outcomes):
     """Markdown table of the recorded arms (``outcomes`` dict subject -> Outcome of the frames model) beside the
-    published elbow and wrist errors (kneelib.limb.study.PUBLISHED) and de Leva's average lengths.
+    published elbow and wrist errors (kneelib.studies.arm_streams.PUBLISHED) and de Leva's average lengths.
 
     >>> print(published_table({}, {}).splitlines()[2])
     | {cite:t}`bertomeu2018armjoints` | 21.3 | 18.9 | - | - |
     """
     from kneelib.limb.model import patient
-    from kneelib.limb.study import PUBLISHED, markdown_table
+    from kneelib.studies.arm_streams import PUBLISHED
+    from kneelib.viz.notebook import markdown_table
 
     rows = []
     for s, o in outcomes.items():

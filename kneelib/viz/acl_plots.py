@@ -13,13 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from kneelib.knee.anatomy import KneeAnatomy
-from kneelib.knee.isometry_study import ADULT_ACL_LENGTH, PUBLISHED_BUNDLES, step_summary
+from kneelib.studies.acl import ADULT_ACL_LENGTH, PUBLISHED_BUNDLES, step_summary
 
 MM = 1e-3
 #: contour levels of the isometry map, length change in mm
 LEVELS_MM = (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 13.0, 16.0, 20.0)
 CMAP = "viridis"
-TARGET_MM = 0.5                      # issue 4: mid-fibre length within 0.5 mm of the truth at every pose
+TARGET_MM = 0.5                      # mid-fibre length within 0.5 mm of the truth at every pose (the robot's accuracy)
 BUNDLE_STYLE = {"AM": ("#1f4e79", "measured_am_mm", "true_am_mm"),
                 "mid": ("#222222", "measured_length_mm", "true_length_mm"),
                 "PL": ("#d35400", "measured_pl_mm", "true_pl_mm")}
@@ -29,6 +29,59 @@ ERROR_COLUMNS = {("paper", "paper"): "measured_length_mm", ("paper", "lstsq"): "
                  ("data_sheet", "lstsq"): "measured_length_data_sheet_lstsq_mm"}
 SETTING_LABEL = {"paper": "paper's digitiser (0.01 mm)", "data_sheet": "data-sheet digitiser (0.23 mm)"}
 METHOD_LABEL = {"paper": "three-point frames (eqs 29-34)", "lstsq": "least squares"}
+
+
+def target_table(acl, *, target_mm=TARGET_MM):
+    """Markdown table of the mid fibre's length error (mm) over every recorded pose of every run: the worst and the
+    median ``|measured - true|`` per digitiser setting and registration method (:data:`ERROR_COLUMNS` of ``acl``).
+
+    >>> acl = {c: np.array([30.0, 30.2]) for c in ERROR_COLUMNS.values()}
+    >>> acl["true_length_mm"] = np.array([30.1, 30.1])
+    >>> print(target_table(acl).splitlines()[2])
+    | paper's digitiser (0.01 mm) | three-point frames (eqs 29-34) | 0.100 | 0.100 |
+    """
+    from kneelib.viz.notebook import markdown_table
+
+    rows = []
+    for (setting, method), col in ERROR_COLUMNS.items():
+        err = np.abs(np.asarray(acl[col]) - np.asarray(acl["true_length_mm"]))
+        rows.append([SETTING_LABEL[setting], METHOD_LABEL[method], f"{err.max():.3f}", f"{np.median(err):.3f}"])
+    return markdown_table(["digitiser", "registration", "worst (mm)", "median (mm)"], rows)
+
+
+def rescan_table(worst, *, target_mm=TARGET_MM):
+    """Markdown table of fresh scans: per (setting, method) of ``worst`` (``{key: (scans,)}`` worst length error of
+    each scan over every pose of every run, m), the scans within ``target_mm`` and the median and worst scan (mm).
+
+    >>> print(rescan_table({("paper", "lstsq"): np.array([1e-4, 6e-4])}).splitlines()[2])
+    | paper's digitiser (0.01 mm) | least squares | 1 of 2 | 0.350 | 0.600 |
+    """
+    from kneelib.viz.notebook import markdown_table
+
+    rows = [[SETTING_LABEL[s], METHOD_LABEL[m], f"{int((w < target_mm * MM).sum())} of {len(w)}",
+             f"{np.median(w) / MM:.3f}", f"{w.max() / MM:.3f}"] for (s, m), w in worst.items()]
+    return markdown_table(["digitiser", "registration", f"scans within {target_mm:g} mm",
+                           "median scan's worst (mm)", "worst scan's worst (mm)"], rows)
+
+
+SOURCES = ("both", "registration", "robot pose", "digitiser only")
+
+
+def error_sources_table(src):
+    """Markdown table of where the length error comes from: per (setting, method) of ``src`` (``{key: {source:
+    (runs, poses) mm}}``, the sources of :data:`SOURCES`), the worst ``|error|`` and the median in brackets.
+
+    >>> one = {k: np.array([[0.1, -0.3]]) for k in SOURCES}
+    >>> print(error_sources_table({("paper", "paper"): one}).splitlines()[2])
+    | paper's digitiser (0.01 mm) | three-point frames (eqs 29-34) | 0.300 (0.200) | 0.300 (0.200) | 0.300 (0.200) | 0.300 (0.200) |
+    """
+    from kneelib.viz.notebook import markdown_table
+
+    rows = [[SETTING_LABEL[s], METHOD_LABEL[m]]
+            + [f"{np.abs(v[k]).max():.3f} ({np.median(np.abs(v[k])):.3f})" for k in SOURCES]
+            for (s, m), v in src.items()]
+    return markdown_table(["digitiser", "registration", "all (mm)", "registration only", "robot pose only",
+                           "digitiser only"], rows)
 
 
 def _figure(ncols, nrows=1, size=(9.6, 4.2)):

@@ -1,9 +1,9 @@
 """Figures of the chapter "Bending the knee under force control": one function per figure.
 
 The ``plot_*`` functions take recorded runs (dicts of :func:`kneelib.sim.knee_data.read_run_csv`, SI units) or the
-gain study's points (:func:`kneelib.sim.knee_study.read_gain_study`), draw with flexion in degrees, lengths in mm
+gain study's points (:func:`kneelib.studies.knee_control.read_gain_study`), draw with flexion in degrees, lengths in mm
 and torques in N·m, and return a bare matplotlib ``Figure`` (not registered with pyplot: end a notebook cell with
-it to show it). Nothing is computed here beyond what :mod:`kneelib.sim.knee_study` provides and unit conversion.
+it to show it). Nothing is computed here beyond what :mod:`kneelib.studies.knee_control` provides and unit conversion.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from kneelib.knee import COORDINATE_NAMES
-from kneelib.sim import knee_study as ks
+from kneelib.studies import knee_control as ks
 
 MM = 1e-3
 SEEN, KNEE, TRUE, PAPER = "#1f4e79", "#d35400", "#222222", "#c0392b"
@@ -96,9 +96,9 @@ def plot_gain_study(points, *, critical=None, paper=(0.5, 0.05)):
 
     Runs stopped by the safety limit are crosses near the top edge, one row per configuration. ``critical``:
     ``{label: factor}`` drawn as vertical dotted lines (the linearised loop's stability limits,
-    :func:`kneelib.sim.knee_study.critical_gain_factor`).
+    :func:`kneelib.studies.knee_control.critical_gain_factor`).
 
-    >>> from kneelib.sim.knee_study import GainPoint
+    >>> from kneelib.studies.knee_control import GainPoint
     >>> pts = [GainPoint("compensated, knee frame", g, 0.3 / g, 0.01, True) for g in (0.1, 1.0)]
     >>> pts.append(GainPoint("compensated, sensor frame", 1.0, np.nan, np.nan, False))
     >>> len(plot_gain_study(pts, critical={"sensor frame": 0.2}).axes)

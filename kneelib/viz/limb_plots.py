@@ -102,7 +102,7 @@ def plot_planar_reconstruction(truth, recons):
 
     ``truth``: :class:`kneelib.limb.ArmTruth` (2-D); ``recons``: dict label -> :class:`ArmReconstruction` (the
     label's prefix "paper" or "lstsq" picks the colour). Errors below 1e-18 m are drawn at 1e-18 m; the dotted line is
-    the project's noise-free target of 1e-9 m.
+    the tolerance of 1e-9 m that the book holds noise-free reconstructions to.
 
     >>> from kneelib.limb import patient, planar_ideal_measurements, reconstruct_arm
     >>> from kneelib.limb.model import random_joint_angles
@@ -130,7 +130,7 @@ def plot_planar_reconstruction(truth, recons):
             err = np.maximum(np.linalg.norm(est - ref, axis=1), 1e-18)
             ax_err.semilogy(idx + 1, err, mk + ls, color=c, ms=7, label=f"{label}, {name}")
     ax_err.axhline(1e-9, color="k", ls=":", lw=1)
-    ax_err.text(1, 1.6e-9, "target 1e-9 m", fontsize=8)
+    ax_err.text(1, 1.6e-9, "tolerance 1e-9 m", fontsize=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m), forward")
     ax.set_ylabel("y (m), up")

@@ -108,6 +108,20 @@ def note(name, value):
     glue(name, float(value), display=False)
 
 
+def markdown_table(header, rows):
+    """A Markdown table from a header (list of str) and rows (lists of str).
+
+    >>> print(markdown_table(["a", "b"], [["1", "2"]]))
+    | a | b |
+    |---|---|
+    | 1 | 2 |
+    """
+    if any(len(r) != len(header) for r in rows):
+        raise ValueError(f"every row needs {len(header)} cells like the header {header}")
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+
+
 def table(markdown, name, caption):
     """A chapter's table: Markdown table text wrapped in a numbered, captioned MyST ``{table}`` with label ``name``.
 

@@ -65,9 +65,9 @@ def _study(study, params, *, logx, xticks=None, title=""):
 
 
 def plot_noise_study(study, params=("mass", "com")):
-    """RMSE against the force noise (log-log) for each configuration of a :func:`noise_study`, beside its bound.
+    """RMSE against the force noise (log-log) for each configuration of a :func:`kneelib.studies.payload.noise_study`, beside its bound.
 
-    >>> from kneelib.calibration.payload_study import noise_study, suggest_orientations
+    >>> from kneelib.studies.payload import noise_study, suggest_orientations
     >>> R = suggest_orientations(3, np.radians(60), method="paper").R_WS
     >>> fig = plot_noise_study(noise_study({"paper": (R, "paper")}, [0.05, 0.1], n_trials=10))
     >>> len(fig.axes)
@@ -80,7 +80,7 @@ def plot_noise_study(study, params=("mass", "com")):
 def plot_tilt_study(study, params=("mass", "com")):
     """RMSE against the largest tilt of the orientation set, for each configuration of a :func:`tilt_study`.
 
-    >>> from kneelib.calibration.payload_study import tilt_study
+    >>> from kneelib.studies.payload import tilt_study
     >>> fig = plot_tilt_study(tilt_study([30, 60], 4, n_trials=5), params=("com",))
     >>> len(fig.axes)
     1
@@ -92,7 +92,7 @@ def plot_tilt_study(study, params=("mass", "com")):
 def plot_pose_count_study(study, params=("mass", "com")):
     """RMSE against the number of poses: least squares on D-optimal sets beside the paper's 3 poses.
 
-    >>> from kneelib.calibration.payload_study import pose_count_study
+    >>> from kneelib.studies.payload import pose_count_study
     >>> fig = plot_pose_count_study(pose_count_study([3, 6], 60, n_trials=5))
     >>> len(fig.axes)
     2
@@ -137,7 +137,7 @@ def plot_heldout_compensation(raw_force, raw_torque, comp_force, comp_torque, *,
 def plot_paper_condition_map(azimuths_deg, det_map, marks=None):
     """Map of ``|det(F_b - F_a)|`` of eq. 19 over the tilt azimuths of poses 2 and 3 (pose 1 pointing down).
 
-    ``azimuths_deg`` (K,), ``det_map`` (K, K) from :func:`kneelib.calibration.payload_study.paper_condition_map`
+    ``azimuths_deg`` (K,), ``det_map`` (K, K) from :func:`kneelib.studies.payload.paper_condition_map`
     (rows: pose 2); ``marks`` maps a label to an (azimuth 2, azimuth 3) pair in degrees to annotate.
 
     >>> az = np.linspace(0, 360, 5)
@@ -165,7 +165,7 @@ def plot_drift(times_s, series, *, limits=(0.5, 0.05)):
     """Compensated force and torque magnitudes over a session with drifting offsets.
 
     ``times_s`` (K,) s; ``series`` maps a label to ``(force_norm (K,), torque_norm (K,))`` as returned by
-    :func:`kneelib.calibration.payload_study.drift_study`; ``limits`` (N, N·m) drawn as dashed lines.
+    :func:`kneelib.studies.payload.drift_study`; ``limits`` (N, N·m) drawn as dashed lines.
 
     >>> fig = plot_drift(np.arange(3.0), {"never": (np.ones(3), np.ones(3))})
     >>> plt.close(fig)
@@ -270,5 +270,73 @@ def html_table(header, rows, caption=""):
     return HtmlTable(header, rows, caption)
 
 
-__all__ = ["html_table", "payload_scene", "plot_drift", "plot_heldout_compensation", "plot_noise_study", "plot_paper_condition_map",
+
+def identified_table(truth, estimates):
+    """Identified payload parameters beside the truth: ``estimates`` maps a column title to a :class:`Payload`.
+
+    Mass in g, centre of gravity in mm, force offset in N, torque offset in mN·m, three decimals.
+
+    >>> from kneelib.calibration import Payload
+    >>> t = identified_table(Payload(1.0, np.zeros(3), np.zeros(3), np.zeros(3)), {})
+    >>> t.header, t.rows[0]
+    (['parameter', 'truth'], ['mass (g)', '1000.000'])
+    """
+    names = [("mass", "mass", 1e3, "g"), ("centre of gravity", "com", 1e3, "mm"),
+             ("force offset", "force_offset", 1.0, "N"), ("torque offset", "torque_offset", 1e3, "mN·m")]
+    payloads = [truth, *estimates.values()]
+    rows = [[f"{name} ({unit})"] + [", ".join(f"{x:.3f}" for x in np.atleast_1d(getattr(p, key)) * scale)
+                                    for p in payloads] for name, key, scale, unit in names]
+    return html_table(["parameter", "truth", *estimates], rows)
+
+
+def heldout_table(held):
+    """Largest compensated force (N) and torque (N·m) per method: ``held`` maps a method to ``(readings, force (N,
+    3), torque (N, 3))`` as :func:`kneelib.sim.compensated_readings` returns them.
+
+    >>> print(heldout_table({"lstsq": (None, np.array([[0.0, 0.003, 0.004]]), np.zeros((1, 3)))}).text)
+    method  max |F_S| (N)  max |M_S| (N·m)
+    lstsq   0.0050         0.00000
+    """
+    rows = [[k, f"{np.linalg.norm(f, axis=1).max():.4f}", f"{np.linalg.norm(m, axis=1).max():.5f}"]
+            for k, (_, f, m) in held.items()]
+    return html_table(["method", "max |F_S| (N)", "max |M_S| (N·m)"], rows)
+
+
+def efficiency_table(study, params=("mass", "com", "force_offset", "torque_offset")):
+    """Monte Carlo RMSE over the Cramér-Rao bound, mean over the swept values, per configuration of a
+    :class:`kneelib.studies.payload.Study` and parameter.
+
+    >>> from kneelib.studies.payload import Study
+    >>> one = {"mass": np.array([2.0]), "com": np.array([3.0])}
+    >>> s = Study(np.array([0.1]), "x", {"a": one}, {"a": one}, {"a": {"mass": np.ones(1), "com": np.ones(1)}}, 1, 0)
+    >>> efficiency_table(s, ("mass", "com")).rows
+    [['a', '2.00', '3.00']]
+    """
+    rows = [[k] + [f"{study.ratio(k, p).mean():.2f}" for p in params] for k in study.rmse]
+    return html_table(["configuration"] + [f"RMSE/CRB, {TITLES[p]}" for p in params], rows)
+
+
+def design_table(truth, tilts_deg=(20, 45, 60, 90), designs=((3, "paper"), (3, "lstsq"), (6, "lstsq"),
+                                                              (12, "lstsq"))):
+    """Expected RMSE of orientation sets that :func:`kneelib.studies.payload.suggest_orientations` designs, for
+    each largest tilt (deg) and each ``(number of poses, method)``: the CRB for ``"lstsq"``, the linearised error for
+    ``"paper"``, at the default sensor noise and the payload ``truth``.
+
+    >>> from kneelib.studies.payload import EXAMPLE_TRUTH
+    >>> t = design_table(EXAMPLE_TRUTH, (45,), ((6, "lstsq"),))
+    >>> len(t.header), t.rows[0][:4]                     # expected RMSE of the mass: 2.9 g
+    (7, ['45°', 6, 'lstsq', '2.94'])
+    """
+    from kneelib.studies.payload import suggest_orientations
+
+    rows = []
+    for tilt in tilts_deg:
+        for n, method in designs:
+            e = suggest_orientations(n, np.radians(tilt), method=method, truth=truth).expected
+            rows.append([f"{tilt}°", n, method, f"{1e3 * e['mass']:.2f}", f"{1e3 * e['com']:.3f}",
+                         f"{e['force_offset']:.3f}", f"{1e3 * e['torque_offset']:.2f}"])
+    return html_table(["max tilt", "poses", "method", "mass (g)", "c (mm)", "F_off (N)", "M_off (mN·m)"], rows)
+
+
+__all__ = ["design_table", "efficiency_table", "heldout_table", "html_table", "identified_table", "payload_scene", "plot_drift", "plot_heldout_compensation", "plot_noise_study", "plot_paper_condition_map",
            "plot_pose_count_study", "plot_tilt_study"]

@@ -2,7 +2,7 @@
 
 kneelib's docstrings refer to objects the way Python code reaches them: by the name a package re-exports
 (``:class:`kneelib.viz.Scene``` for :class:`kneelib.viz.scene.Scene`), by a name the module imported
-(``:func:`reconstruct_arm``` in :mod:`kneelib.limb.study`), or by the name of a sibling module's member. autodoc
+(``:func:`reconstruct_arm``` in :mod:`kneelib.studies.arm_streams`), or by the name of a sibling module's member. autodoc
 documents every object once, under the module that defines it, so Sphinx's own lookup misses those names and the
 strict build (``-n``) fails. On ``missing-reference`` this extension imports the name as Python would see it from
 the docstring's module, finds where the object is documented, and links there.

@@ -1,6 +1,6 @@
 """Figures of the chapters "The dual-arm setup" and "From streams to a patient's model": one function per figure.
 
-Each ``plot_*`` function takes results of :mod:`kneelib.limb.model` or :mod:`kneelib.limb.study` (SI units: m, rad,
+Each ``plot_*`` function takes results of :mod:`kneelib.limb.model` or :mod:`kneelib.studies.arm_streams` (SI units: m, rad,
 s), converts for display (mm, deg) and returns a bare matplotlib ``Figure`` (not registered with pyplot: end a
 notebook cell with it to show it once). Nothing is computed here beyond unit conversion and simple statistics.
 """
@@ -45,7 +45,7 @@ def plot_movements(movements, joint_names):
 
 def plot_line_errors(t, cases):
     """Errors of the robots' lines against the truth over time: ``cases`` dict label -> ``line_errors`` dict of
-    (N,) arrays (m, rad; :func:`kneelib.limb.study.line_errors`). Panels: points (mm) and directions (deg) of the
+    (N,) arrays (m, rad; :func:`kneelib.studies.arm_streams.line_errors`). Panels: points (mm) and directions (deg) of the
     forearm and the hand.
 
     >>> z = np.zeros(3)
@@ -72,7 +72,7 @@ def plot_line_errors(t, cases):
 
 def plot_sphere_profiles(q_grid, profiles, q_true, estimates=None):
     """RMS distance (mm, log scale) of the elbow points ``F - q f`` from their best sphere against the trial elbow
-    offset ``q`` (mm): ``profiles`` dict label -> (len(q_grid),) m from :func:`kneelib.limb.study.sphere_profile`;
+    offset ``q`` (mm): ``profiles`` dict label -> (len(q_grid),) m from :func:`kneelib.studies.arm_streams.sphere_profile`;
     the true ``q_true`` (m) dashed and, when given, ``estimates`` dict label -> the estimator's q_e (m) as markers.
 
     >>> fig = plot_sphere_profiles(np.array([0.1, 0.2]), {"a": np.array([1e-3, 2e-3])}, 0.15, {"a": 0.1})
@@ -99,14 +99,14 @@ def plot_sphere_profiles(q_grid, profiles, q_true, estimates=None):
 def plot_settling(settlings, truths, labels):
     """Streaming estimates and their errors against time after the movement starts, one column per movement.
 
-    ``settlings``: :class:`kneelib.limb.study.Settling` results; ``truths``: the matching
+    ``settlings``: :class:`kneelib.studies.arm_streams.Settling` results; ``truths``: the matching
     :class:`~kneelib.limb.model.ArmTruth`; ``labels``: column titles. Top: the upper-arm and forearm length
     estimates (mm) with the truth dashed (within 60 mm of it); bottom: errors against the truth (mm, log scale) of
     the shoulder centre, the lengths and p_w, with the settling time (within the study's tolerance of the final
     estimate) marked. Time runs from the movement's start; nothing is drawn before the first estimate.
 
     >>> from kneelib.limb.model import ArmModel, ideal_measurements, patient, random_joint_angles
-    >>> from kneelib.limb.study import settling_study
+    >>> from kneelib.studies.arm_streams import settling_study
     >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")),
     ...                                  random_joint_angles(30, np.random.default_rng(4)))
     >>> fig = plot_settling([settling_study(meas, truth, every=10)], [truth], ["random poses"])
@@ -138,13 +138,13 @@ def plot_settling(settlings, truths, labels):
 
 
 def plot_minimal(study, truth, reference, *, keys=("upper_arm_length", "forearm_length"), span=0.1):
-    """Histograms of the paper's minimal solutions over many pose sets (:class:`kneelib.limb.study.MinimalStudy`),
+    """Histograms of the paper's minimal solutions over many pose sets (:class:`kneelib.studies.arm_streams.MinimalStudy`),
     with their median, the truth and a ``reference`` reconstruction (least squares over all poses); lengths in mm,
     within ``span`` m of the truth (the count outside is in the title).
 
     >>> from kneelib.limb.model import ArmModel, Measurements, ideal_measurements, patient, random_joint_angles
     >>> from kneelib.limb.reconstruct import reconstruct_arm
-    >>> from kneelib.limb.study import minimal_study
+    >>> from kneelib.studies.arm_streams import minimal_study
     >>> from kneelib.limb.uncertainty import perturb_lines
     >>> rng = np.random.default_rng(7)
     >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")), random_joint_angles(40, rng))
@@ -175,12 +175,12 @@ def plot_minimal(study, truth, reference, *, keys=("upper_arm_length", "forearm_
 
 def plot_angles(t, angle_study, *, title=""):
     """ISB angles (deg) of one movement against time: true (solid) and reconstructed (dashed), one panel per joint,
-    from :func:`kneelib.limb.study.angle_study`.
+    from :func:`kneelib.studies.arm_streams.angle_study`.
 
     >>> from kneelib.limb.model import ArmModel, default_orthoses, ideal_measurements, patient, random_joint_angles
     >>> from kneelib.limb.model import tcp_poses
     >>> from kneelib.limb.reconstruct import reconstruct_arm
-    >>> from kneelib.limb.study import angle_study
+    >>> from kneelib.studies.arm_streams import angle_study
     >>> arm = ArmModel(patient("average_male"))
     >>> q = random_joint_angles(30, np.random.default_rng(4))
     >>> tcp = tcp_poses(arm, q)
@@ -208,10 +208,10 @@ def plot_angles(t, angle_study, *, title=""):
 
 def plot_gimbal(elevations, sensitivity, sigma):
     """RMS error (deg) of each shoulder angle against the elevation (deg) for an orientation error of ``sigma`` rad
-    per axis, from :func:`kneelib.limb.study.gimbal_sensitivity`: the ISB Y-X-Y angles, their sum plane + axial
+    per axis, from :func:`kneelib.studies.arm_streams.gimbal_sensitivity`: the ISB Y-X-Y angles, their sum plane + axial
     rotation, the X-Z-Y alternative, and the ``sigma / sin(elevation)`` growth.
 
-    >>> from kneelib.limb.study import gimbal_sensitivity
+    >>> from kneelib.studies.arm_streams import gimbal_sensitivity
     >>> e = np.radians([5.0, 30.0])
     >>> len(plot_gimbal(e, gimbal_sensitivity(e, 0.01, n=50), 0.01).axes[0].lines)
     8
@@ -240,9 +240,9 @@ def plot_design_bounds(ranges_deg, alone, with_session, designs, target):
     """The shoulder's slow-noise bound (mm) against the range of motion (deg) of a calibration movement scaled up
     and down: ``ranges_deg`` (K,) the cone half-angles of the scaled movement, ``alone`` and ``with_session`` (K,) m
     its bound alone and added to the therapy session; ``designs`` dict label ->
-    :class:`kneelib.limb.study.DesignBound` shown as points (the recorded movements); ``target`` m a horizontal line.
+    :class:`kneelib.studies.arm_streams.DesignBound` shown as points (the recorded movements); ``target`` m a horizontal line.
 
-    >>> from kneelib.limb.study import DesignBound
+    >>> from kneelib.studies.arm_streams import DesignBound
     >>> fig = plot_design_bounds([10, 20], [0.02, 0.01], [0.005, 0.004], {"a": DesignBound(1e-3, 1e-2, 1e-2, 15,
     ...                          3, 4.5)}, 3e-3)
     >>> len(fig.axes[0].lines)

@@ -1,6 +1,6 @@
 """Figures of the tool-centre-point chapter: one function per figure.
 
-The ``plot_*`` functions take the results of :mod:`kneelib.calibration.tcp_study` (lengths in m, angles in deg),
+The ``plot_*`` functions take the results of :mod:`kneelib.studies.tcp` (lengths in m, angles in deg),
 draw on ``ax`` (a new matplotlib ``Figure`` when None, not registered with pyplot: end a notebook cell with it to
 show it) with lengths in mm, and return the figure; nothing is computed here beyond unit conversion.
 :func:`pivot_scene` builds the chapter's 3-D scene with :class:`kneelib.viz.Scene`.
@@ -31,7 +31,7 @@ def plot_rmse_vs_tilt(table, tilts, counts, *, ax=None):
     Markers: Monte Carlo; lines: Cramér-Rao bound (least squares, per pose count) and the exact RMSE of eq. 28
     (3 poses). ``table`` has rows tilt-major over ``counts``, one touch error.
 
-    >>> from kneelib.calibration.tcp_study import tilt_sweep
+    >>> from kneelib.studies.tcp import tilt_sweep
     >>> fig = plot_rmse_vs_tilt(*tilt_sweep([20.0, 40.0], 1e-4, n_poses=(3, 6), n_trials=5))
     >>> len(fig.axes[0].lines)
     6
@@ -61,7 +61,7 @@ def plot_rmse_vs_sigma(table, *, ax=None):
 
     Both axes linear: every estimator here is linear in the noise, so its RMSE is a straight line through 0.
 
-    >>> from kneelib.calibration.tcp_study import tcp_accuracy, cone_orientations
+    >>> from kneelib.studies.tcp import tcp_accuracy, cone_orientations
     >>> fig = plot_rmse_vs_sigma(tcp_accuracy([cone_orientations(30.0, 3)], [1e-4, 2e-4], n_trials=5))
     >>> len(fig.axes[0].lines)
     4
@@ -131,11 +131,11 @@ def plot_paper_penalty(ratios, *, ax=None):
 def plot_pivot_triples(study, edges_deg, *, ax=None):
     """Tip error of eq. 28 and of least squares on pose triples of a real recording, against the triple's spread.
 
-    ``study``: :func:`kneelib.calibration.tcp_study.pivot_triples`; ``edges_deg``: spread bins for the lines.
+    ``study``: :func:`kneelib.studies.tcp.pivot_triples`; ``edges_deg``: spread bins for the lines.
     Dots: each triple's distance (mm, log scale) from the all-pose least squares; solid lines: median per bin;
     dashed: median per bin of the touch-error model's predicted RMS at the recording's own residual.
 
-    >>> from kneelib.calibration.tcp_study import TripleStudy
+    >>> from kneelib.studies.tcp import TripleStudy
     >>> s = TripleStudy(*(np.array([6.0, 12.0]),) * 5, 1e-3, None, 2, 0, 0, 5.0)
     >>> len(plot_pivot_triples(s, [5, 10, 15]).axes[0].lines)
     4
@@ -164,7 +164,7 @@ def pivot_scene(R_BF, p_BF, tool_offset, pivot):
     tool ``tool{k}`` (a rod from the flange to its tip) and a disc for the flange; plus the ``pivot`` and a
     ``table`` under it. The base frame is left out so that the camera frames the tool.
 
-    >>> from kneelib.calibration.tcp_study import cone_orientations, TOOL_OFFSET, PIVOT
+    >>> from kneelib.studies.tcp import cone_orientations, TOOL_OFFSET, PIVOT
     >>> R = cone_orientations(30.0, 3)
     >>> s = pivot_scene(R, PIVOT - R @ TOOL_OFFSET, TOOL_OFFSET, PIVOT)
     >>> sorted({i.path.split("/")[0] for i in s.items})[:4]

@@ -557,6 +557,100 @@ def accuracy_summary(n=8, max_tilt_deg=60.0, *, truth=EXAMPLE_TRUTH, sigma_force
     return rows
 
 
+# --------------------------------------------------------------------------- the chapter's checks
+def tilted_direction(tilt_deg, azimuth_deg):
+    """Unit gravity direction in S tilted ``tilt_deg`` from S's +z axis towards the azimuth ``azimuth_deg`` (deg).
+
+    >>> tilted_direction(90, 0).round(12) + 0.0, tilted_direction(0, 30)
+    (array([1., 0., 0.]), array([0., 0., 1.]))
+    """
+    t, a = np.radians(tilt_deg), np.radians(azimuth_deg)
+    return np.array([np.sin(t) * np.cos(a), np.sin(t) * np.sin(a), np.cos(t)])
+
+
+#: Gravity directions in S (rows; pose 1 first) of orientation triples that eq. 19 of the paper cannot use, and of
+#: one that it can: the last two differ only in the order of their poses.
+PAPER_CASES = {
+    "equal tilts 40 deg": [(40, 0), (40, 120), (40, 240)],
+    "mirrored pair +-30 deg, any third": [(30, 0), (30, 180), (50, 70)],
+    "down, towards x, towards y": [(0, 0), (45, 0), (45, 90)],
+    "down, towards y, towards x": [(0, 0), (45, 90), (45, 0)],
+}
+
+
+def paper_cases():
+    """``det(F_b - F_a) / (m g)³`` of eq. 19 for each triple of :data:`PAPER_CASES` (name -> float; 0: singular).
+
+    >>> {k: round(v, 3) + 0.0 for k, v in paper_cases().items()}     # doctest: +NORMALIZE_WHITESPACE
+    {'equal tilts 40 deg': 0.0, 'mirrored pair +-30 deg, any third': 0.0, 'down, towards x, towards y': 0.0,
+     'down, towards y, towards x': -0.293}
+    """
+    return {name: float(paper_reduced_determinant(np.array([tilted_direction(t, a) for t, a in tilts])))
+            for name, tilts in PAPER_CASES.items()}
+
+
+def simulated_truth(arm):
+    """The payload that the simulated arm's sensor weighs, as a :class:`Payload`.
+
+    Mass (kg) and centre of mass (m, in S) of the sensor's tool-side shell and the gripper
+    (:func:`kneelib.sim.payload_truth`), with the offsets (N, N·m) of the arm's sensor model.
+
+    >>> from kneelib.sim import build_arm, make_world
+    >>> with make_world() as world:
+    ...     truth = simulated_truth(build_arm(world))
+    >>> round(truth.mass, 3), truth.force_offset.round(2) + 0.0
+    (1.35, array([ 1.5, -0.8,  2. ]))
+    """
+    from kneelib.sim import payload_truth
+
+    mass, com = payload_truth(arm.spec)
+    model = arm.sensor.model
+    return Payload(mass, com, np.array(model.force_offset, dtype=float), np.array(model.torque_offset, dtype=float))
+
+
+def torque_at_two_positions(shift):
+    """Does the torque reading depend on where the sensor is? The ideal simulated arm, pointing down, read at its
+    home position and moved by ``shift`` (3,) m in W.
+
+    Returns a dict: ``torque`` (2, 3) N·m, the two readings in S; ``change`` (float, N·m), their largest difference
+    (zero up to the settling of the simulation, about 1e-6: the torque depends on the centre of gravity in S only);
+    ``if_r_moved`` (float, N·m), the change that a torque about W's origin (the "vector between the origins" read
+    as ``r``) would show.
+
+    >>> out = torque_at_two_positions([0.1, 0.0, 0.0])
+    >>> bool(out["change"] < 1e-5), round(out["if_r_moved"], 2)      # N·m: ~1e-6 against 1.32
+    (True, 1.32)
+    """
+    from kneelib.sim import IDEAL, build_arm, make_world, pose_and_read
+    from kneelib.sim.motion import home_position
+
+    with make_world() as world:
+        arm = build_arm(world, sensor_model=IDEAL)
+        p0 = home_position(arm)
+        r0, r1 = (pose_and_read(arm, R_DOWN, p0 + np.asarray(d, dtype=float), n_samples=1)
+                  for d in ([0.0, 0.0, 0.0], shift))
+    moved_S = -r1.R_WS.T @ r1.p_WS + r0.R_WS.T @ r0.p_WS  # how W's origin moved, written in S
+    return {"torque": np.array([r0.torque, r1.torque]), "change": float(np.abs(r1.torque - r0.torque).max()),
+            "if_r_moved": float(np.linalg.norm(np.cross(moved_S, r0.force)))}
+
+
+def low_spread_warning(max_tilt_deg=15.0, *, truth=EXAMPLE_TRUTH, seed=0):
+    """The :class:`LowSpreadWarning` of ``identify_payload(..., method="paper")`` on its three designed poses within
+    ``max_tilt_deg`` (deg) of pointing down, readings with the default sensor noise: the message (str), or ``""``
+    when the poses spread gravity enough for no warning.
+
+    >>> "spread gravity only" in low_spread_warning(15.0), low_spread_warning(60.0)
+    (True, '')
+    """
+    R = suggest_orientations(3, np.radians(max_tilt_deg), method="paper", truth=truth).R_WS
+    F, M = simulate_payload_readings(R, truth.mass, truth.com, truth.force_offset, truth.torque_offset,
+                                     SIGMA_FORCE, SIGMA_TORQUE, np.random.default_rng(seed))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LowSpreadWarning)
+        identify_payload(R, F, M, method="paper")
+    return "; ".join(str(w.message) for w in caught if issubclass(w.category, LowSpreadWarning))
+
+
 # --------------------------------------------------------------------------- drifting offsets
 def refresh_offsets(payload, R_WS, force, torque, *, g=G):
     """Re-identify the sensor offsets only, keeping mass and centre of gravity: one pose is enough.
@@ -616,7 +710,9 @@ def drift_study(times, drift_force, drift_torque, refresh_period, *, truth=EXAMP
 __all__ = [
     "EXAMPLE_TRUTH", "accuracy_summary", "OrientationPlan", "PARAMS", "R_DOWN", "SIGMA_FORCE", "SIGMA_TORQUE", "Study", "cap_directions",
     "compensation_rms", "direction_covariance", "drift_study", "expected_rmse", "gravity_directions",
-    "linearised_covariance", "lstsq_criterion", "monte_carlo_payload", "noise_study", "orientations_from_gravity",
+    "linearised_covariance", "low_spread_warning", "lstsq_criterion", "monte_carlo_payload", "noise_study",
+    "orientations_from_gravity", "PAPER_CASES", "paper_cases", "simulated_truth", "tilted_direction",
+    "torque_at_two_positions",
     "paper_condition_map", "paper_criterion", "paper_reduced_determinant", "payload_errors", "pose_count_study",
     "refresh_offsets", "standard_configs", "suggest_orientations", "tilt_deg", "tilt_study",
 ]

@@ -16,7 +16,12 @@ arm. This module turns each remark into a measurement on recorded (or simulated)
 * :func:`batch_vs_streaming`: the incremental estimator of :mod:`kneelib.limb.streaming` against the batch one;
 * :func:`angle_study` and :func:`gimbal_sensitivity`: ISB angles (Wu et al. 2005) of the reconstructed arm against
   the truth, and how the shoulder's Y-X-Y sequence amplifies errors near its gimbal lock;
-* :func:`comparison_table` and :data:`PUBLISHED`: against published robot-based and functional estimates.
+* :func:`comparison_table` and :data:`PUBLISHED`: against published robot-based and functional estimates;
+* :func:`pool_recordings` (a session's inputs), :func:`repeated_sessions` (a patient's sessions repeated with new
+  noise, for several session designs), :func:`white_noise_errors`, :func:`two_valleys`, :func:`session_angles`
+  and the chapter's tables (:func:`recordings_table`, :func:`minimal_table`, :func:`repeat_table`,
+  :func:`design_markdown`, :func:`calibration_repeat_table`, :func:`settling_table`, :func:`streaming_table`,
+  :func:`speed_table`, :func:`gimbal_table`).
 
 It takes the reconstruction's inputs (:class:`~kneelib.limb.model.Measurements`) and the truth
 (:class:`~kneelib.limb.model.ArmTruth`); :func:`truth_from_stream` builds the truth of any stream-like object with
@@ -37,6 +42,7 @@ from kneelib.limb.model import REST, ideal_measurements
 from kneelib.limb.reconstruct import reconstruct_arm
 from kneelib.limb.streaming import ESTIMATE_FIELDS, StreamingArmEstimator, settled_after, settling
 from kneelib.limb.uncertainty import arm_crb, arm_slow_bound
+from kneelib.viz.notebook import markdown_table
 
 FIELDS = ESTIMATE_FIELDS  # shoulder (d,), then the lengths: upper arm, forearm, elbow, wrist and hand offsets
 LENGTHS = FIELDS[1:]
@@ -824,20 +830,6 @@ def gimbal_sensitivity(elevations, sigma, *, n=400, plane=np.radians(60.0), axia
 
 
 # --------------------------------------------------------------------------- tables
-def markdown_table(header, rows):
-    """A Markdown table from a header (list of str) and rows (lists of str).
-
-    >>> print(markdown_table(["a", "b"], [["1", "2"]]))
-    | a | b |
-    |---|---|
-    | 1 | 2 |
-    """
-    if any(len(r) != len(header) for r in rows):
-        raise ValueError(f"every row needs {len(header)} cells like the header {header}")
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
-
-
 def _mm(x, digits=1):
     return "-" if x is None or not np.isfinite(x) else f"{x * 1e3:.{digits}f}"
 
@@ -922,6 +914,10 @@ __all__ = [
     "MinimalStudy", "angle_study", "angle_table", "arm_errors", "batch_vs_streaming", "comparison_table", "error_table", "estimate_row",
     "gimbal_sensitivity", "line_errors", "markdown_table", "minimal_study", "nominal_and_spread", "pool", "pool_truth", "profile_minima", "repeat_study", "restrict", "select",
     "settling_study", "sphere_profile", "true_lines", "truth_from_stream", "try_reconstruct", "window_study",
+    "calibration_repeat_table", "design_markdown", "design_table", "gimbal_table", "minimal_table",
+    "pool_recordings", "range_sweep", "recordings_table", "repeat_table", "repeated_sessions",
+    "robust_shoulder_se", "session_angles", "settling_table", "SPEED_ROWS", "speed_table", "streaming_table",
+    "two_valleys", "white_noise_errors",
 ]
 
 
@@ -966,3 +962,337 @@ def range_sweep(arm, orthoses, q_calibration, therapy, sigma_p, sigma_theta, sca
     need = [float(np.interp(np.log(target), np.log(e[::-1]), ranges[::-1])) for e in (alone, joint)]
     return {"ranges": ranges, "alone": alone, "joint": joint, "need_alone_deg": need[0], "need_joint_deg": need[1]}
 
+
+
+# --------------------------------------------------------------------------- the chapter's sessions and tables
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def _name(s):
+    return str(s).replace("_", " ")
+
+
+def recordings_table(streams, meas, truth):
+    """Markdown table of recorded streams: samples, duration (s) and the RMS errors of the robots' lines against
+    the truth (points mm, directions deg; :func:`line_errors`). ``streams``, ``meas``, ``truth``: dicts keyed
+    alike, (patient, movement) -> :class:`kneelib.sim.rehab.Stream`, its ``measurements()``, its
+    :func:`truth_from_stream`.
+
+    >>> from kneelib.sim import rehab
+    >>> s = rehab.load_stream("average_male", "reach_forward")
+    >>> k = ("average_male", "reach_forward")
+    >>> t = truth_from_stream(s, rehab.cell_orthoses(patient(k[0])))
+    >>> print(recordings_table({k: s}, {k: s.measurements()}, {k: t}).splitlines()[2][:42])
+    | average male | reach forward | 2251 | 4.
+    """
+    rows = []
+    for k, s in streams.items():
+        e = line_errors(meas[k], truth[k])
+        rows.append([_name(k[0]), _name(k[1]), str(len(s.t)), f"{s.t[-1]:.2f}",
+                     f"{_rms(np.r_[e['forearm_point'], e['hand_point']]) * 1e3:.2f}",
+                     f"{np.degrees(_rms(np.r_[e['forearm_dir'], e['hand_dir']])):.2f}"])
+    return markdown_table(["patient", "movement", "samples", "duration (s)", "point error RMS (mm)",
+                           "direction error RMS (deg)"], rows)
+
+
+def pool_recordings(meas, truths):
+    """A session: several recordings of one patient as one fit's inputs. ``meas`` and ``truths`` lists of
+    :class:`~kneelib.limb.model.Measurements` and :class:`~kneelib.limb.model.ArmTruth`, one per recording.
+    Returns ``(Measurements, ArmTruth, segments)``: :func:`pool`, :func:`pool_truth` and the recordings' numbers of
+    poses (the ``segments`` that tell the slow-noise standard errors where one recording ends).
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> arm = ArmModel(patient("average_male"))
+    >>> a, b = (ideal_measurements(arm, random_joint_angles(n, np.random.default_rng(n))) for n in (5, 7))
+    >>> m, t, segments = pool_recordings([a[0], b[0]], [a[1], b[1]])
+    >>> m.forearm_points.shape, t.elbows.shape, segments
+    ((12, 3), (12, 3), [5, 7])
+    """
+    return pool(meas), pool_truth(truths), [len(m.forearm_points) for m in meas]
+
+
+def two_valleys(meas, truth, q_grid, *, far=0.1):
+    """The two arms a single movement allows, side by side: Markdown table and its numbers (mm).
+
+    The sphere profile (:func:`sphere_profile` over ``q_grid``, m) of ``meas`` has its deepest valley near the true
+    elbow offset; ``far`` (m) away from it lies the second valley. For each: where the profile has its minimum and
+    how deep it is, and what the default fit found there (its elbow offset, the elbow points' RMS distance from
+    their sphere, the weighted score per degree of freedom; the second arm from ``.alternatives``). Returns
+    ``(markdown, values)``, values a dict of floats in mm (``true_q``, ``second_q``, ``true_depth``,
+    ``second_depth``) and the fit (``fit``) itself; ``second_q`` NaN when the profile has no second valley.
+
+    >>> from kneelib.sim import rehab
+    >>> s = rehab.load_stream("average_male", "side_reach")
+    >>> t = truth_from_stream(s, rehab.cell_orthoses(patient("average_male")))
+    >>> md, v = two_valleys(s.measurements(), t, np.linspace(-0.2, 0.8, 51))
+    >>> bool(v["second_q"] - v["true_q"] > 100), md.count("\\n")
+    (True, 3)
+    """
+    valleys = profile_minima(q_grid, sphere_profile(meas, q_grid))
+    second = [(q, d) for q, d in valleys if abs(q - truth.q_e) > far]
+    fit, _ = try_reconstruct(meas)
+    alt = fit.alternatives[0] if fit is not None and fit.alternatives else {}
+    nan = float("nan")
+    q2, d2 = second[0] if second else (nan, nan)
+    rows = [["true arm", f"{valleys[0][0] * 1e3:.0f}", f"{valleys[0][1] * 1e3:.1f}",
+             _mm(None if fit is None else fit.elbow_offset, 0), _mm(None if fit is None else fit.residual_rms_elbow),
+             "-" if fit is None else f"{fit.variance_factor:.2f}"],
+            ["second arm", _mm(q2, 0), _mm(d2), _mm(alt.get("elbow_offset"), 0), _mm(alt.get("residual_rms_elbow")),
+             f"{alt['variance_factor']:.2f}" if alt else "-"]]
+    md = markdown_table(["", "profile's minimum at q (mm)", "profile's depth (mm RMS)", "default fit: q_e (mm)",
+                         "elbow points from their sphere (mm RMS)", "weighted score per degree of freedom"], rows)
+    return md, {"true_q": valleys[0][0] * 1e3, "true_depth": valleys[0][1] * 1e3, "second_q": q2 * 1e3,
+                "second_depth": d2 * 1e3, "fit": fit}
+
+
+def white_noise_errors(arm, orthoses, movements, sigma_p, sigma_theta, *, seed=5, lengths=None):
+    """The same movements with white noise: each movement's noise-free lines with independent errors of
+    ``sigma_p`` (m) and ``sigma_theta`` (rad) per axis (:func:`~kneelib.limb.uncertainty.perturb_lines`, one
+    generator seeded ``seed`` per movement), fitted alone. ``movements`` names of
+    :func:`kneelib.limb.model.movement`; ``lengths`` dict name -> number of samples to keep (default all).
+    Returns dict "<movement>, white noise" -> :func:`arm_errors` (None where the fit refused).
+
+    >>> from kneelib.limb.model import ArmModel
+    >>> e = white_noise_errors(ArmModel(patient("average_male")), None, ["reach_forward"], 1e-3, 0.0175)
+    >>> list(e), bool(e["reach forward, white noise"]["wrist_rms"] < 0.01)
+    (['reach forward, white noise'], True)
+    """
+    from kneelib.limb.model import movement
+    from kneelib.limb.uncertainty import perturb_lines
+
+    out = {}
+    for m in movements:
+        q = movement(m).q[: (lengths or {}).get(m)]
+        ideal, t_ideal = ideal_measurements(arm, q, orthoses)
+        noisy = Measurements(*perturb_lines(*ideal, sigma_p, sigma_theta, np.random.default_rng(seed)))
+        a, _ = try_reconstruct(noisy)
+        out[f"{_name(m)}, white noise"] = None if a is None else arm_errors(a, t_ideal)
+    return out
+
+
+def minimal_table(study, truth, lstsq):
+    """Markdown table of the paper's recipe against one least-squares fit (mm): for the upper arm, the forearm
+    and the shoulder centre, the median of the minimal solutions minus the truth, their spread (normal-consistent
+    MAD) and the fit of all poses minus the truth (the shoulder as distances). ``study`` a :class:`MinimalStudy`,
+    ``truth`` an :class:`~kneelib.limb.model.ArmTruth`, ``lstsq`` the fit of the same poses.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> meas, t = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(40, np.random.default_rng(7)))
+    >>> print(minimal_table(minimal_study(meas, 5, n_choosers=10), t, reconstruct_arm(*meas)).splitlines()[2])
+    | upper arm $r_e$ | 0.0 | 0.0 | 0.0 |
+    """
+    from kneelib.viz.stream_plots import FIELD_LABELS
+
+    nom = study.nominal(robust=True)
+    rows = []
+    for k in ("upper_arm_length", "forearm_length", "shoulder"):
+        if k == "shoulder":
+            med, fit = np.linalg.norm(nom[k][0] - truth.shoulder), np.linalg.norm(lstsq.shoulder - truth.shoulder)
+        else:
+            med, fit = nom[k][0] - getattr(truth, k), getattr(lstsq, k) - getattr(truth, k)
+        rows.append([FIELD_LABELS[k], f"{med * 1e3 + 0.0:.1f}", f"{nom[k][1] * 1e3 + 0.0:.1f}",
+                     f"{fit * 1e3 + 0.0:.1f}"])
+    return markdown_table(["constant", "minimal sets: median minus truth (mm)", "their spread (mm)",
+                           "least squares of all poses minus truth (mm)"], rows)
+
+
+def repeated_sessions(simulate, orthoses, seeds, designs):
+    """Repeated sessions of one patient, for several session designs: dict design -> :class:`RepeatStudy`.
+
+    ``simulate(movement, seed)`` records one movement (a :class:`kneelib.sim.rehab.Stream`, e.g. a call of
+    :func:`kneelib.sim.rehab.simulate_movement`); ``orthoses`` the patient's (forearm, hand) pair; ``seeds`` the
+    realisations of the noise; ``designs`` dict name -> movement names. Each (movement, seed) is recorded once and
+    serves every design that contains it; the recordings are dropped at the end.
+
+    >>> from kneelib.sim import rehab
+    >>> rec = lambda m, seed: rehab.simulate_movement("average_male", m, seed=seed, duration=0.3)
+    >>> orth = rehab.cell_orthoses(patient("average_male"))
+    >>> r = repeated_sessions(rec, orth, [1, 2], {"reach": ["reach_forward"], "both": ["reach_forward", "side_reach"]})
+    >>> list(r), r["both"].seeds.tolist()
+    (['reach', 'both'], [1, 2])
+    """
+    memo = {}
+
+    def recording(m, seed):
+        if (m, seed) not in memo:
+            memo[m, seed] = simulate(m, seed)
+        return memo[m, seed]
+
+    def session(seed, movements):
+        recs = [recording(m, seed) for m in movements]
+        return pool_recordings([s.measurements() for s in recs], [truth_from_stream(s, orthoses) for s in recs])
+
+    out = {name: repeat_study(lambda seed, ms=tuple(ms): session(seed, ms), seeds) for name, ms in designs.items()}
+    memo.clear()
+    return out
+
+
+def repeat_table(summary):
+    """Markdown table of :meth:`RepeatStudy.summary`: per constant the identified sessions, the RMSE against the
+    truth and the spread over sessions (mm), and the spread against the mean reported standard errors, white
+    (``std_errors``) and slow-noise (``std_errors_robust``).
+
+    >>> v = {"n": 8, "rmse": 0.004, "spread": 0.003, "reported": 0.0003, "reported_robust": 0.003}
+    >>> print(repeat_table({"upper_arm_length": v}).splitlines()[2])
+    | upper arm $r_e$ | 8 | 4.0 | 3.0 | 0.30 | 10 | 3.0 | 1.00 |
+    """
+    from kneelib.viz.stream_plots import FIELD_LABELS
+
+    rows = [[FIELD_LABELS[k], f"{v['n']}", f"{v['rmse'] * 1e3:.1f}", f"{v['spread'] * 1e3:.1f}",
+             f"{v['reported'] * 1e3:.2f}", f"{v['spread'] / v['reported']:.0f}",
+             f"{v['reported_robust'] * 1e3:.1f}", f"{v['spread'] / v['reported_robust']:.2f}"]
+            for k, v in summary.items()]
+    return markdown_table(["constant", "sessions", "RMSE against the truth (mm)", "spread over sessions (mm)",
+                           "reported standard error, white (mm)", "spread / white", "robust standard error (mm)",
+                           "spread / robust"], rows)
+
+
+def design_markdown(bounds):
+    """Markdown table of :class:`DesignBound` results (dict design name -> bound): duration (s), the upper arm's
+    range (deg), the shoulder's bound with white noise and with slow slack, the upper arm's with slow slack (mm),
+    and the angle between the shoulder's worst direction and the elbow path's axis (deg).
+
+    >>> b = DesignBound(0.001, 0.02, 0.01, 40.0, 5.0, 4.5)
+    >>> print(design_markdown({"reach": b}).splitlines()[2])
+    | reach | 4.5 | 40 | 1.00 | 20.0 | 10.0 | 5 |
+    """
+    rows = [[k, f"{b.duration:.1f}", f"{b.range_deg:.0f}", f"{b.shoulder_white * 1e3:.2f}",
+             f"{b.shoulder_slow * 1e3:.1f}", f"{b.upper_arm_slow * 1e3:.1f}", f"{b.weak_axis_deg:.0f}"]
+            for k, b in bounds.items()]
+    return markdown_table(["design", "duration (s)", "upper-arm range (deg)", "shoulder, white CRB (mm)",
+                           "shoulder, slow slack (mm)", "upper arm, slow slack (mm)",
+                           "worst direction to the elbow path's axis (deg)"], rows)
+
+
+def calibration_repeat_table(summary, summary_cal):
+    """Markdown table: RMSE over repeated sessions without and with the calibration movement (mm), and the robust
+    standard error one session with it reports. ``summary``, ``summary_cal``: :meth:`RepeatStudy.summary` results.
+
+    >>> v = {"rmse": 0.012, "reported_robust": 0.002}
+    >>> print(calibration_repeat_table({"shoulder": v}, {"shoulder": v}).splitlines()[2])
+    | shoulder centre | 12.0 | 12.0 | 2.0 |
+    """
+    from kneelib.viz.stream_plots import FIELD_LABELS
+
+    rows = [[FIELD_LABELS[k], f"{summary[k]['rmse'] * 1e3:.1f}", f"{v['rmse'] * 1e3:.1f}",
+             f"{v['reported_robust'] * 1e3:.1f}"] for k, v in summary_cal.items()]
+    return markdown_table(["constant (repeated sessions of the average man)", "therapy session: RMSE (mm)",
+                           "+ calibration: RMSE (mm)", "+ calibration: robust standard error (mm)"], rows)
+
+
+def settling_table(curves):
+    """Markdown table of :class:`Settling` results (dict label -> Settling): when the first estimate comes, from
+    when it stays within its tolerance of the final estimate, the final shoulder error (mm) and from when the
+    streaming status stays "ok" (s; "never" where it does not).
+
+    >>> s = Settling(np.array([1.0]), np.array([500]), {}, {"shoulder": np.array([0.002])}, {}, 1.0, 1.0,
+    ...              float("nan"), 2e-3, 1e-2, np.array(["ok"]), float("nan"))
+    >>> print(settling_table({"reach": s}).splitlines()[2])
+    | reach | 1.00 | 1.00 | 2 | never |
+    """
+    when = lambda x: "never" if np.isnan(x) else f"{x:.2f}"  # noqa: E731
+    tol = next(iter(curves.values())).tolerance
+    rows = [[_name(m), f"{c.first_time:.2f}", when(c.settle_time), f"{c.errors['shoulder'][-1] * 1e3:.0f}",
+             when(c.ok_time)] for m, c in curves.items()]
+    return markdown_table(["recording", "first estimate (s)", f"within {tol * 1e3:.0f} mm of its final estimate "
+                           "from (s)", "final shoulder error (mm)", 'status "ok" from (s)'], rows)
+
+
+def robust_shoulder_se(arm):
+    """The slow-noise standard error of a fit's shoulder centre as one distance (m): the root of the sum of its
+    coordinates' variances (``std_errors_robust``).
+
+    >>> from types import SimpleNamespace
+    >>> robust_shoulder_se(SimpleNamespace(std_errors_robust={"shoulder": np.array([0.003, 0.004, 0.0])}))
+    0.005
+    """
+    return float(np.sqrt(np.sum(np.square(arm.std_errors_robust["shoulder"]))))
+
+
+def streaming_table(pairs):
+    """Markdown table of :func:`batch_vs_streaming` results (dict label -> (batch, streaming, differences)):
+    streaming minus batch per constant (mm; the shoulder as a distance), the batch fit's robust shoulder error (mm)
+    and the streaming status.
+
+    >>> from kneelib.limb.model import ArmModel, ideal_measurements, random_joint_angles
+    >>> meas, _ = ideal_measurements(ArmModel(patient("average_male")),
+    ...                              random_joint_angles(20, np.random.default_rng(5)))
+    >>> print(streaming_table({"exact": batch_vs_streaming(meas)}).splitlines()[2][:47])
+    | exact | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 0
+    """
+    from kneelib.viz.stream_plots import FIELD_LABELS
+
+    rows = [[name] + ["-" if np.isnan(d[k]) else f"{round(d[k] * 1e3, 1) + 0.0:.1f}" for k in FIELDS]
+            + [f"{robust_shoulder_se(b) * 1e3:.0f}", s.status] for name, (b, s, d) in pairs.items()]
+    return markdown_table(["recording (streaming minus batch, mm)"] + [FIELD_LABELS[k] for k in FIELDS]
+                          + ["batch: robust shoulder error (mm)", "streaming status"], rows)
+
+
+SPEED_ROWS = (("stream updates/s, one pose per call", "streaming update, one pose per call", "poses/s"),
+              ("stream updates/s, 500 poses per call", "streaming update, 500 poses per call", "poses/s"),
+              ("stream estimate() (ms)", "streaming estimate() at the end of a session", "ms"),
+              ("reconstruct_arm lstsq, 5,000 poses, 3-D (ms)", "batch fit of 5,000 poses with robust errors", "ms"))
+
+
+def speed_table(speed):
+    """Markdown table of the speed figures of ``benchmarks/limb.py``'s ``speed()`` (dict name -> value) that
+    :data:`SPEED_ROWS` names: what was timed, its value and unit.
+
+    >>> print(speed_table({"stream estimate() (ms)": 2.25}).splitlines()[2])
+    | streaming estimate() at the end of a session | 2.2 | ms |
+    """
+    rows = [[what, f"{speed[k]:,.0f}" if unit == "poses/s" else f"{speed[k]:.1f}", unit]
+            for k, what, unit in SPEED_ROWS if k in speed]
+    return markdown_table(["", "measured on this build's machine", "unit"], rows)
+
+
+def session_angles(recon, streams, orthoses, *, sequence="YXY"):
+    """:func:`angle_study` of each recording of a session: ``recon`` the fit of the pooled ``streams`` (list of
+    :class:`kneelib.sim.rehab.Stream`, pooled in this order), the true frames from the arm model on each stream's
+    movement (:func:`kneelib.limb.model.movement`, checked against the stream's elbow), the shoulder sequence
+    ``sequence``. Returns dict movement name -> angle_study result.
+
+    >>> from kneelib.sim import rehab
+    >>> s = rehab.load_stream("average_male", "reach_forward")
+    >>> orth = rehab.cell_orthoses(patient("average_male"))
+    >>> arm = reconstruct_arm(*s.measurements())
+    >>> r = session_angles(arm, [s], orth)["reach_forward"]
+    >>> bool(max(np.max(r[j]["rms"]) for j in r) < np.radians(5.0))
+    True
+    """
+    from kneelib.limb.model import ArmModel, movement
+
+    out, start = {}, 0
+    for s in streams:
+        rows = np.arange(len(s.t)) + start
+        start += len(s.t)
+        fk = ArmModel(patient(s.patient), p_WSh=s.shoulder[0]).joint_centres(movement(s.movement).q[: len(s.t)])
+        if np.abs(fk["elbow"] - s.elbow).max() > 1e-5:
+            raise ValueError(f"the recording of {s.movement!r} and the model's movement disagree")
+        out[s.movement] = angle_study(restrict(recon, rows), s.R_WT_forearm, s.R_WT_hand, orthoses, fk,
+                                      shoulder_sequence=sequence)
+    return out
+
+
+def gimbal_table(yxy, xzy):
+    """Markdown table: samples near each shoulder sequence's gimbal lock and the X-Z-Y angles' RMS errors (deg).
+    ``yxy``, ``xzy``: dicts label -> :func:`angle_study` result with each sequence. Returns ``(markdown, counts)``,
+    counts a dict label -> (samples near the Y-X-Y lock, near the X-Z-Y lock).
+
+    >>> from kneelib.sim import rehab
+    >>> s = rehab.load_stream("average_male", "reach_forward")
+    >>> orth = rehab.cell_orthoses(patient("average_male"))
+    >>> arm = reconstruct_arm(*s.measurements())
+    >>> md, n = gimbal_table(*({"reach": session_angles(arm, [s], orth, sequence=q)["reach_forward"]}
+    ...                        for q in ("YXY", "XZY")))
+    >>> n
+    {'reach': (0, 0)}
+    """
+    counts = {k: (int(yxy[k]["shoulder"]["true"].gimbal_lock.sum()), int(r["shoulder"]["true"].gimbal_lock.sum()))
+              for k, r in xzy.items()}
+    rows = [[k, str(a), str(b), " / ".join(f"{np.degrees(x):.1f}" for x in xzy[k]["shoulder"]["rms"])]
+            for k, (a, b) in counts.items()]
+    return markdown_table(["recording", "samples near the Y-X-Y lock", "samples near the X-Z-Y lock",
+                           "X-Z-Y RMS error: abduction / flexion / axial rotation (deg)"], rows), counts

@@ -3,14 +3,17 @@
 Omrčen & Nemec (2002, section 2, Fig. 10) compute "the length l of the ACL during the motion" (the Slovenian text:
 of its mid fibre) from the digitised insertions and the robot's recorded configurations. This module holds the
 arithmetic the chapter needs beyond :mod:`kneelib.knee.isometry` and :mod:`kneelib.sim.knee_scan`, on plain arrays
-(it imports nothing from the simulation, so the dependencies keep pointing downwards):
+(at import it needs nothing from the simulation, so the dependencies keep pointing downwards):
 
 * :func:`step_summary`: mean and spread over runs, per recorded step (Fig. 10);
 * :func:`sensor_in_base`, :func:`error_sources` (lengths by :func:`kneelib.knee.anatomy.ligament_length`): the length error split into what the
   registration contributes and what the robot's own pose measurement contributes;
 * :func:`optimum_spread`, :func:`isometric_region`, :func:`length_trend`, :func:`attachment_sensitivity`,
   :func:`hinge_poses`: how stable the most isometric point is, the shape of the nearly isometric region
-  (Hefzy, Grood & Noyes 1989), femoral against tibial sensitivity (Hefzy & Grood 1986), and the map of a pure hinge.
+  (Hefzy, Grood & Noyes 1989), femoral against tibial sensitivity (Hefzy & Grood 1986), and the map of a pure hinge;
+* :func:`optimum_stability`: the isometry map's optimum as the rig measures it, over the recorded runs and over
+  noisy scans. It runs the simulation (:mod:`kneelib.sim.knee_scan`), which it imports when called, so that the
+  simulation may use this module's arithmetic.
 
 Published values used for comparison (:data:`PUBLISHED_BUNDLES`, :data:`ADULT_ACL_LENGTH`) are in metres.
 
@@ -270,3 +273,70 @@ def native_changes(R_TiFe, p_TiFe, anatomy=None):
     a = KneeAnatomy() if anatomy is None else anatomy
     return {b: float(length_change(graft_lengths(R_TiFe, p_TiFe, a.femoral_insertion(b)[None],
                                                  a.tibial_insertion(b)))[0]) for b in ("AM", "PL", "mid")}
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The isometry map's optimum as the rig measures it (m, in Fe): ``true_best`` (runs, 3) each run's own true
+    optimum, ``measured_best`` (runs, 3) the measured one, ``noisy_best`` (scans, 3) run 1's measured optimum from
+    scans that differ only in their reading errors, and the true length change (m) of a graft at each measured
+    optimum in its run, ``measured_change`` (runs,) and ``noisy_change`` (scans,), beside ``best_change`` (runs,)
+    the best possible in each run. Made by :func:`optimum_stability`.
+
+    >>> s = Stability(np.zeros((2, 3)), np.ones((2, 3)), np.zeros((1, 3)), np.ones(2), np.ones(1), np.zeros(2))
+    >>> s.measured_offset.tolist()
+    [1.7320508075688772, 1.7320508075688772]
+    """
+
+    true_best: np.ndarray
+    measured_best: np.ndarray
+    noisy_best: np.ndarray
+    measured_change: np.ndarray
+    noisy_change: np.ndarray
+    best_change: np.ndarray
+
+    @property
+    def measured_offset(self):
+        """Distance (m) of each run's measured optimum from its true one, (runs,)."""
+        return np.linalg.norm(self.measured_best - self.true_best, axis=1)
+
+
+def optimum_stability(runs, scans, poses, n_noisy, digitiser=None, *, seeds=None, anatomy=None):
+    """How far the measured isometry map's optimum lies from the truth, run by run and under reading noise.
+
+    ``runs``: the recorded runs (:func:`kneelib.sim.knee_data.load_knee_runs`); ``scans``: the committed scan
+    (:func:`kneelib.sim.knee_scan.scan_specimen`), registered to each run by the paper's method; ``poses``: the
+    sensor poses of each run (:func:`kneelib.sim.knee_scan.sensor_poses`); ``n_noisy`` scans with ``digitiser``
+    (default the data sheet's) and noise seeds 1 .. ``n_noisy``, registered to run 1. The graft's tibial end is the
+    mid insertion of ``anatomy``. Returns a :class:`Stability`.
+
+    >>> from kneelib.sim import knee_scan as ks
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> runs = load_knee_runs()[:1]
+    >>> s = optimum_stability(runs, ks.scan_specimen(), [ks.sensor_poses(runs[0]["q"])], 1)
+    >>> bool(s.measured_offset.max() < 0.5e-3), s.noisy_best.shape
+    (True, (1, 3))
+    """
+    from kneelib.knee.digitiser import DATA_SHEET
+    from kneelib.knee.isometry import isometry_map
+    from kneelib.sim import knee_scan as ks
+
+    a = KneeAnatomy() if anatomy is None else anatomy
+    seeds = range(1, len(runs) + 1) if seeds is None else seeds
+    digitiser = DATA_SHEET if digitiser is None else digitiser
+    t_mid = a.tibial_insertion("mid")
+
+    def change(run, points):                       # true length change (m) of grafts from points (M, 3) in Fe
+        return length_change(graft_lengths(run["R_actual"], run["p_actual"], np.atleast_2d(points), t_mid))
+
+    true = [isometry_map(r["R_actual"], r["p_actual"], tibial_Ti=t_mid, anatomy=a) for r in runs]
+    measured = np.array([ks.measured_isometry_map(r, scans, ks.register_run(s, scans), anatomy=a, poses=P).best
+                         for s, r, P in zip(seeds, runs, poses)])
+    noisy = [ks.scan_specimen(digitiser, noise_seed=k) for k in range(1, int(n_noisy) + 1)]
+    first = next(iter(seeds))
+    noisy_best = np.array([ks.measured_isometry_map(runs[0], sc, ks.register_run(first, sc), anatomy=a,
+                                                    poses=poses[0]).best for sc in noisy]).reshape(-1, 3)
+    return Stability(np.array([m.best for m in true]), measured, noisy_best,
+                     np.array([change(r, b)[0] for r, b in zip(runs, measured)]),
+                     change(runs[0], noisy_best) if len(noisy_best) else np.zeros(0),
+                     np.array([m.best_change for m in true]))

@@ -1,6 +1,6 @@
-"""Studies of the knee experiment: the ten runs against the paper's figures, and force error against gain.
+"""Studies of the knee control (chapter "Bending the knee under force control"): the ten runs together, and force error against gain.
 
-* :func:`run_summary`: per run, the worst residual force and torque (what the controller sees and what the knee
+* :func:`run_summary` (:mod:`kneelib.studies.knee_experiment`): per run, the worst residual force and torque (what the controller sees and what the knee
   really carries) and the worst position and orientation error of the measured femur pose against the passive path;
   :func:`summary_over_runs`: median and worst over the runs, and the run-to-run spread (repeatability).
 * :func:`gain_study`: Omrčen & Nemec (2002, introduction) say that the gravity compensation and the wrench
@@ -20,7 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+import kneelib.studies.knee_experiment  # noqa: F401  (imports PyBullet without its banner on stderr)
+
 from kneelib.spatial import rotation_angle
+from kneelib.studies.knee_experiment import _get, pose_errors, run_summary
 
 CONFIGURATIONS = {
     "compensated, knee frame": dict(compensate=True, transform=True),
@@ -28,47 +31,6 @@ CONFIGURATIONS = {
     "tared only, knee frame": dict(compensate=False, transform=True),
     "tared only, sensor frame": dict(compensate=False, transform=False),
 }
-
-
-def _get(run, name):
-    return run[name] if isinstance(run, dict) else getattr(run, name)
-
-
-def pose_errors(run):
-    """Per recorded pose: (position error (m), rotation error (rad)) of the measured femur pose vs the path.
-
-    ``run``: a recorded run (dict of :func:`kneelib.sim.knee_data.read_run_csv`) or a
-    :class:`kneelib.sim.knee_protocol.KneeRun`; returns two (N,) arrays: the distance between the measured and the
-    true femur origin and the angle of ``R_true^T R_meas``.
-
-    >>> from kneelib.sim.knee_data import load_knee_runs
-    >>> p, r = pose_errors(load_knee_runs()[0])
-    >>> p.shape, round(float(p.max()) * 1e3, 2), round(float(np.degrees(r.max())), 2)   # mm and deg
-    ((17,), 0.15, 0.17)
-    """
-    p = np.linalg.norm(_get(run, "p_meas") - _get(run, "p_true"), axis=1)
-    r = rotation_angle(np.swapaxes(_get(run, "R_true"), 1, 2) @ _get(run, "R_meas"))
-    return p, r
-
-
-def run_summary(run):
-    """Worst values over one run's recorded poses (SI units): a dict.
-
-    ``force``/``torque``: norm of the compensated reading in K (what the controller sees); ``knee_force``/
-    ``knee_torque``: of the knee's true elastic wrench; ``position``/``rotation``: of the measured pose's error.
-    Values are in N, N·m, m and rad; ``run`` as :func:`pose_errors`.
-
-    >>> from kneelib.sim.knee_data import load_knee_runs
-    >>> s = run_summary(load_knee_runs()[0])
-    >>> sorted(s)
-    ['force', 'knee_force', 'knee_torque', 'position', 'rotation', 'torque']
-    >>> round(float(s["knee_force"]), 2), round(float(s["position"]) * 1e3, 2)   # N the knee carried; mm
-    (0.5, 0.15)
-    """
-    p, r = pose_errors(run)
-    norm = lambda name: np.linalg.norm(_get(run, name), axis=1)  # noqa: E731
-    return {"force": norm("force").max(), "torque": norm("torque").max(), "knee_force": norm("knee_force").max(),
-            "knee_torque": norm("knee_torque").max(), "position": p.max(), "rotation": r.max()}
 
 
 def summary_over_runs(runs):
@@ -314,6 +276,36 @@ def gravity_error_in_world(run, seed, rig=None, specimen=None):
 
     c = run_conditions(seed, rig, specimen)
     return (np.asarray(_get(run, "force")) - np.asarray(_get(run, "knee_force"))) @ c.R_WTi.T
+
+
+def weight_error_check(runs, manifest_runs, seeds=None, g=9.81):
+    """How well the payload's mass error explains ``force - knee_force``, run by run: an array (n_runs, 3) in N.
+
+    Columns: the vertical part of :func:`gravity_error_in_world` (mean over the run's poses), the prediction
+    ``-(m_true - m_est) g`` from the true payload (the arm's gripper and sensor shell plus the femur segment) and
+    the estimate ``payload_mass_kg`` recorded per run in ``manifest_runs`` (the ``"runs"`` of
+    ``data/knee/manifest.json``), and the largest horizontal part (offset errors and noise). ``seeds``: the runs'
+    seeds (default 1, 2, ...).
+
+    >>> import json
+    >>> from pathlib import Path
+    >>> import kneelib
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> path = Path(kneelib.__file__).parents[1] / "data" / "knee" / "manifest.json"
+    >>> rows = weight_error_check(load_knee_runs()[:2], json.loads(path.read_text())["runs"][:2])
+    >>> rows.shape, bool(np.abs(rows[:, 0] - rows[:, 1]).max() < 0.05)    # the mass error explains it
+    ((2, 3), True)
+    """
+    from kneelib.knee import KneeSpecimen
+    from kneelib.sim.arm import ArmSpec, payload_truth
+
+    m_true = payload_truth(ArmSpec())[0] + KneeSpecimen().femur_mass
+    seeds = range(1, len(runs) + 1) if seeds is None else seeds
+    rows = []
+    for seed, run, entry in zip(seeds, runs, manifest_runs):
+        d = gravity_error_in_world(run, seed)  # (poses, 3), N
+        rows.append((d[:, 2].mean(), -(m_true - entry["payload_mass_kg"]) * g, np.linalg.norm(d[:, :2], axis=1).max()))
+    return np.array(rows)
 
 
 def joint_coordinates(run, which="meas"):

@@ -191,6 +191,27 @@ def touch_error_budget(target_rmse, R_BF, method="lstsq"):
     return float(target_rmse / per_unit[method](R_BF, 1.0))
 
 
+def tool_offset_3x3(R, T):
+    """Eq. 25 reduced to a 3x3 system by eliminating the pivot: the tool offset from N touches.
+
+    ``R``: N flange orientations (an (N, 3, 3) array, or a list of SymPy 3x3 matrices for an exact result);
+    ``T``: the N flange positions (an (N, 3) array in m, or a list of SymPy 3x1 matrices). The second block row of
+    the normal equations gives ``T_T = Rbar T_O + Tbar`` (bars: means over the touches); substituting it leaves
+    ``sum_i (R_i - Rbar)^T (R_i - Rbar) T_O = sum_i (R_i - Rbar)^T (Tbar - T_i)``, the least-squares solution of
+    eq. 25 for any number of touches at the cost of one 3x3 inversion. Returns (3,) m (NumPy) or a 3x1 Matrix.
+
+    >>> R = cone_orientations(30.0, 6)
+    >>> (tool_offset_3x3(R, PIVOT - R @ TOOL_OFFSET) * 1e3).round(6) + 0.0     # mm: TOOL_OFFSET
+    array([ 10., -20., 150.])
+    """
+    Rbar, Tbar = sum(R, 0 * R[0]) / len(R), sum(T, 0 * T[0]) / len(T)
+    G = sum(((Ri - Rbar).T @ (Ri - Rbar) for Ri in R), 0 * R[0])
+    h = sum(((Ri - Rbar).T @ (Tbar - Ti) for Ri, Ti in zip(R, T)), 0 * T[0])
+    if isinstance(G, np.ndarray):
+        return np.linalg.solve(G, h)
+    return G.inv() @ h
+
+
 @dataclass(frozen=True)
 class TcpAccuracy:
     """Monte Carlo accuracy of the tool offset, one row per orientation set and one column per touch error.
@@ -338,6 +359,47 @@ def tcp_accuracy(R_sets, sigmas, n_trials=None, seed=0, *, labels=None, paper=Tr
                        cond, sig, n_trials=n_trials, seed=seed, **out)
 
 
+REFERENCE_SIGMAS = (0.05e-3, 0.1e-3, 0.2e-3, 0.4e-3)  # m: touch errors of the chapter's accuracy table
+
+
+def reference_accuracy(sigmas=REFERENCE_SIGMAS, tilt_deg=30.0, n_trials=None, seed=28):
+    """The chapter's accuracy table: :func:`tcp_accuracy` on three orientation sets tilted by ``tilt_deg``.
+
+    The sets: the three-touch cone, the twelve-touch cone (eq. 28 not evaluated: it would use only three of the
+    twelve touches) and upright, about base x, about base y (:func:`axis_tilt_orientations`, where eq. 28 is
+    singular). ``sigmas`` (n,) touch errors in m; returns a :class:`TcpAccuracy` with 3 rows.
+
+    >>> t = reference_accuracy([1e-4], n_trials=20)
+    >>> t.labels[2], bool(np.isinf(t.rmse_paper[2, 0])), bool(np.isnan(t.rmse_paper[1, 0]))
+    ('upright, about x, about y', True, True)
+    """
+    sets = [cone_orientations(tilt_deg, 3), cone_orientations(tilt_deg, 12), axis_tilt_orientations(tilt_deg, "xy")]
+    labels = ["cone, 3 touches", "cone, 12 touches", "upright, about x, about y"]
+    return tcp_accuracy(sets, np.asarray(sigmas, dtype=float), n_trials, seed, labels=labels,
+                        paper=[True, False, True])
+
+
+def required_tilt_markdown(sigma, counts=(3, 6, 12), targets=(0.25e-3, 0.1e-3)):
+    """Markdown table of :func:`required_tilt_deg`: one row per number of touches in ``counts``, one column per
+    target RMSE of the tool offset in ``targets`` (m), at touch error ``sigma`` (m); "out of reach" where even a
+    90 deg cone does not reach the target.
+
+    >>> print(required_tilt_markdown(1e-4).splitlines()[2])
+    | 3 | 31° | out of reach |
+    """
+    head = "| touches | " + " | ".join(f"tilt for {t * 1e3:g} mm" for t in targets) + " |"
+    rows = [head, "|---|" + "---|" * len(targets)]
+    for n in counts:
+        cells = []
+        for target in targets:
+            try:
+                cells.append(f"{required_tilt_deg(target, sigma, n):.0f}°")
+            except ValueError:
+                cells.append("out of reach")
+        rows.append(f"| {n} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def tilt_sweep(tilts_deg, sigma, n_poses=(3, 6, 12), n_trials=None, seed=0):
     """:func:`tcp_accuracy` over cones of each tilt (deg) and pose count, one touch error ``sigma`` (m).
 
@@ -412,7 +474,7 @@ def headline_figures(sigma=0.1e-3, tilt_deg=30.0, n_trials=None, seed=28):
 
 
 def print_headline_figures(**kwargs):
-    """Print :func:`headline_figures` one per line (``python -m kneelib.calibration.tcp_study``).
+    """Print :func:`headline_figures` one per line (``python -m kneelib.studies.tcp``).
 
     >>> print_headline_figures(n_trials=20)      # doctest: +ELLIPSIS
     paper_3_mm                           2...
@@ -618,7 +680,8 @@ __all__ = [
     "cone_orientations", "crb_tool_rmse", "default_trials", "eq28_matrix", "headline_figures", "outlier_study",
     "paper_penalty", "paper_rmse", "phase_sweep", "pivot_triples", "print_headline_figures", "published_comparison",
     "random_orientation_sets", "required_tilt_deg", "split_consistency", "tcp_accuracy", "tilt_sweep",
-    "touch_error_budget", "with_outliers", "outlier_markdown",
+    "touch_error_budget", "with_outliers", "outlier_markdown", "tool_offset_3x3", "reference_accuracy",
+    "required_tilt_markdown", "REFERENCE_SIGMAS",
 ]
 
 if __name__ == "__main__":
