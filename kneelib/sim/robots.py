@@ -185,16 +185,29 @@ def _frames_one(spec, q, R_WB, p_WB):
     """:func:`joint_frames` for one configuration, without batching overhead (the inverse kinematics' inner loop)."""
     Rs, ps = np.empty((7, 3, 3)), np.empty((7, 3))
     R, p = R_WB, p_WB
+    twists = _alpha_rotations(spec)
     for i in range(6):
         th = q[i] + spec.theta_offset[i]
         c, s = np.cos(th), np.sin(th)
         R = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         Rs[i], ps[i] = R, p
         p = p + spec.a[i] * R[:, 0] + spec.d[i] * R[:, 2]
-        ca, sa = np.cos(spec.alpha[i]), np.sin(spec.alpha[i])
-        R = R @ np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+        R = R @ twists[i]
     Rs[6], ps[6] = R, p
     return Rs, ps
+
+
+_TWISTS = {}
+
+
+def _alpha_rotations(spec):
+    """The six constant link-twist rotations ``Rx(alpha_i)`` of ``spec``, computed once per spec (the same
+    numbers as computing them in every call)."""
+    key = tuple(spec.alpha)
+    if key not in _TWISTS:
+        _TWISTS[key] = [np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+                        for a in spec.alpha]
+    return _TWISTS[key]
 
 
 def tcp_pose(spec, q, R_WB=None, p_WB=None):
@@ -210,7 +223,10 @@ def tcp_pose(spec, q, R_WB=None, p_WB=None):
 
 def _jacobian_from_frames(R, p):
     z = R[..., :6, :, 2]
-    lin = np.cross(z, p[..., 6:7, :] - p[..., :6, :])
+    d = p[..., 6:7, :] - p[..., :6, :]
+    # z x d written out: the same products and differences as np.cross, without its overhead on small arrays
+    lin = np.stack([z[..., 1] * d[..., 2] - z[..., 2] * d[..., 1], z[..., 2] * d[..., 0] - z[..., 0] * d[..., 2],
+                    z[..., 0] * d[..., 1] - z[..., 1] * d[..., 0]], axis=-1)
     return np.concatenate([np.swapaxes(lin, -1, -2), np.swapaxes(z, -1, -2)], axis=-2)
 
 
@@ -277,8 +293,13 @@ def inverse_kinematics(spec, R_WT, p_WT, q0, R_WB=None, p_WB=None, *, tol=1e-9, 
     """
     R_WB, p_WB = _base(R_WB, p_WB)
     R_WT, p_WT = check_rotations(R_WT, "R_WT"), as_vectors(p_WT, "p_WT")
+    return _inverse_kinematics(spec, R_WT, p_WT, as_vectors(q0, "q0", dim=6), R_WB, p_WB, tol, max_iter)
+
+
+def _inverse_kinematics(spec, R_WT, p_WT, q0, R_WB, p_WB, tol, max_iter):
+    """:func:`inverse_kinematics` on inputs already checked (the inner loop of :func:`track`)."""
     lo, hi = spec.lower, spec.upper
-    q = np.clip(as_vectors(q0, "q0", dim=6).astype(float), lo, hi)
+    q = np.clip(np.asarray(q0, dtype=float), lo, hi)
     lam = 1e-3
     R, p = _frames_one(spec, q, R_WB, p_WB)
     e = _error_one(R_WT, p_WT, R[6], p[6])
@@ -315,8 +336,9 @@ def track(spec, R_WT, p_WT, q0, R_WB=None, p_WB=None, *, tol=1e-9, stride=20):
     N = len(p_WT)
     keys = np.unique(np.r_[np.arange(0, N, stride), N - 1])
     q_keys, q = [], np.asarray(q0, dtype=float)
+    q = as_vectors(q, "q0", dim=6)
     for k in keys:
-        q, _ = inverse_kinematics(spec, R_WT[k], p_WT[k], q, R_WB, p_WB, tol=tol * 1e-2)
+        q, _ = _inverse_kinematics(spec, R_WT[k], p_WT[k], q, R_WB, p_WB, tol * 1e-2, 100)
         q_keys.append(q)
     q_keys = np.array(q_keys)
     q_all = np.stack([np.interp(np.arange(N), keys, q_keys[:, j]) for j in range(6)], axis=1)
