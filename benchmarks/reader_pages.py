@@ -63,6 +63,7 @@ def main(argv=None):
             continue
         total_before, total_now = total_before + b, total_now + n
         found = pages.page_problems(now, exercises=pages.MIN_EXERCISES if chapter else 0)
+        found += pages.chapter_problems(now) if chapter else []
         problems += [f"{name}: {p}" for p in found]
         ex = len(pages._EXERCISE.findall(now))
         print(f"{name:18s} {b if old is not None else '-':>7} {n:5d} {ex:9d}  {len(found)}")

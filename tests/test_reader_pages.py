@@ -1,5 +1,6 @@
 """The reader's page, checked on the sources: only teaching code in view, code within the text column, exercises
-with executed solutions at the end of every chapter of Parts I-II, and the book in its own voice.
+with executed solutions at the end of every chapter of Parts I-II, chapters that say what they reproduce, add and
+need and end with a summary, numbers in tables rather than crowded paragraphs, and the book in its own voice.
 
 The rules and their remedies are :func:`kneelib.viz.pages.page_problems`; ``benchmarks/reader_pages.py`` prints the
 visible code per chapter. The checker itself is tested on sources that break each rule, so it cannot pass vacuously.
@@ -48,6 +49,12 @@ def test_page_keeps_to_the_readers_rules(name):
 
 
 @pytest.mark.parametrize("name", sorted(CHAPTERS))
+def test_chapter_says_what_it_reproduces_adds_and_needs_sums_up_and_keeps_numbers_in_tables(name):
+    problems = pages.chapter_problems(text(name))
+    assert not problems, f"book/{name}.md:\n" + "\n".join(problems)
+
+
+@pytest.mark.parametrize("name", sorted(CHAPTERS))
 def test_chapter_ends_with_three_to_five_exercises_each_with_a_checked_solution(name):
     found = pages.exercises(text(name))
     assert 3 <= len(found) <= 5, f"{name}: {len(found)} exercises, a chapter has three to five"
@@ -81,6 +88,18 @@ def cell(code, tags=""):
 def test_the_checker_names_each_broken_rule(source, complaint):
     problems = pages.page_problems(source, exercises=0)
     assert any(complaint in p for p in problems), problems
+
+
+def test_the_chapter_checker_names_a_crowded_paragraph_a_missing_opening_and_a_missing_summary():
+    good = "# T\n\nIt reproduces eq. 1 and adds a check; you need algebra.\n\n## A\n\nText.\n\n## Summary\n\n" \
+           "## Exercises\n"
+    assert pages.chapter_problems(good) == []
+    crowded = good.replace("Text.", " ".join(["{glue:text}`x:.1f`"] * 6))
+    assert any("carries 6 computed numbers" in p for p in pages.chapter_problems(crowded))
+    as_table = good.replace("Text.", "| a | b |\n|---|---|\n" + "| {glue:text}`x:.1f` | 1 |\n" * 6)
+    assert pages.chapter_problems(as_table) == []                 # a table may carry as many as it likes
+    assert any("opening" in p for p in pages.chapter_problems(good.replace("reproduces", "shows")))
+    assert any("Summary" in p for p in pages.chapter_problems(good.replace("## Summary\n\n", "")))
 
 
 def test_the_checker_accepts_the_same_cells_tagged_and_counts_what_is_left():

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 MAX_COLUMNS = 88            # the text column of the book's theme at its default width, in characters
 MIN_EXERCISES = 3           # every chapter of Parts I-II ends with three to five exercises
+MAX_NUMBERS = 5             # computed numbers ({glue:text}) in one paragraph of prose; more make a table
 
 _FENCE = re.compile(r"^(`{3,})\{code-cell\}")
 _TAGS = re.compile(r"^:tags:\s*\[(.*)\]\s*$")
@@ -155,6 +156,61 @@ def exercises(text):
             owner = next(m.group(1) for ln in reversed(lines[: c.line - 1]) if (m := _SOLUTION_OF.match(ln)))
             found.setdefault(owner, []).append("\n".join(c.code))
     return {label: "\n".join(codes) for label, codes in found.items()}
+
+
+def _prose_blocks(text):
+    """(line, text) of each paragraph or list item of the prose: code cells, directives and tables left out."""
+    out, block, start = [], [], 0
+    fence = None
+    for k, ln in enumerate(text.splitlines(), start=1):
+        m = re.match(r"^(`{3,}|:{3,})", ln)
+        if fence is None and m:
+            fence = m.group(1)
+            continue
+        if fence is not None:
+            if ln.strip() == fence:
+                fence = None
+            continue
+        if not ln.strip() or ln.lstrip().startswith("|") or re.match(r"^\s*(- |\* |\d+\. )", ln):
+            if block:
+                out.append((start, " ".join(block)))
+            block = [ln] if ln.strip() and not ln.lstrip().startswith("|") else []
+            start = k
+            continue
+        if not block:
+            start = k
+        block.append(ln)
+    if block:
+        out.append((start, " ".join(block)))
+    return out
+
+
+def chapter_problems(text):
+    r"""The rules for a chapter's prose: it opens (before its first section) with what it reproduces, what it adds
+    and what a reader needs; its last sections are ``## Summary`` and ``## Exercises``; no paragraph or list item
+    carries more than :data:`MAX_NUMBERS` computed numbers (``{glue:text}``).
+
+    >>> chapter_problems("# T\n\nIt reproduces eq. 1, adds a check; you need algebra.\n\n## Summary\n\n## Exercises\n")
+    []
+    >>> chapter_problems("# T\n\nText.\n\n## Exercises\n")   # doctest: +NORMALIZE_WHITESPACE
+    ['the opening does not say what the chapter reproduces, adds and needs: say it before the first section',
+     'the sections end with [\'Exercises\']: a "## Summary" comes right before "## Exercises"']
+    """
+    problems = []
+    first = re.search(r"^## ", text, re.M)
+    opening = text[: first.start() if first else len(text)].lower()
+    if not (re.search(r"reproduc", opening) and re.search(r"\badd", opening) and re.search(r"\bneed", opening)):
+        problems.append("the opening does not say what the chapter reproduces, adds and needs: say it before the "
+                        "first section")
+    heads = re.findall(r"^## (.+?)\s*$", text, re.M)
+    if heads[-2:] != ["Summary", "Exercises"]:
+        problems.append(f"the sections end with {heads[-2:]}: a \"## Summary\" comes right before \"## Exercises\"")
+    for line, block in _prose_blocks(text):
+        n = len(re.findall(r"\{glue:text\}", block))
+        if n > MAX_NUMBERS:
+            problems.append(f"line {line}: a paragraph carries {n} computed numbers: make it a table, or keep the "
+                            f"one that matters (at most {MAX_NUMBERS})")
+    return problems
 
 
 def _statements(cell):
