@@ -61,6 +61,8 @@ def test_chapter_ends_with_three_to_five_exercises_each_with_a_checked_solution(
     for label, code in found.items():
         assert label.startswith(f"ex-{name.replace('_', '-')}-"), f"{name}: label {label} names another chapter"
         assert re.search(r"^\s*assert\b", code, re.M), f"{name}: the solution of {label} asserts nothing"
+    # one of them is a derivation: its solution works with SymPy
+    assert any(re.search(r"^\s*(import sympy|from sympy)", code, re.M) for code in found.values()), name
     # the exercises close the chapter: nothing but solutions and prose after the first one
     tail = text(name)[text(name).index("## Exercises"):]
     assert not re.search(r"^## (?!Exercises)", tail, re.M), f"{name}: a section follows the exercises"
