@@ -20,7 +20,6 @@ Coordinates: x forward, y up (m), the shoulder of a seated patient at :data:`SHO
 from __future__ import annotations
 
 import os
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,10 +28,9 @@ import sympy as sp
 from kneelib.derivations import limb as dl
 from kneelib.estimation import crb_rmse
 from kneelib.limb import movement, planar_ideal_measurements, random_joint_angles
-from kneelib.limb.common import AmbiguousArmWarning
 from kneelib.limb.paper import minimal_solutions
-from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, arm_crb, perturb_lines
-from kneelib.studies.arm_streams import arm_errors, try_reconstruct
+from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, arm_crb
+from kneelib.studies.arm_streams import noise_trials
 from kneelib.viz.limb_plots import PARAM_TITLES
 from kneelib.viz.notebook import markdown_table
 
@@ -152,15 +150,9 @@ def largest_error(recon, truth):
 
 
 def noisy_trials(meas, truth, n_trials, seed, scale=1.0, methods=METHODS):
-    """Monte Carlo of the reconstruction under the noise model scaled by ``scale``: absolute errors
-    ``{method: {quantity of PARAMS: (T,) array}}`` (m; the shoulder's as a distance) and failure counts
-    ``{method: int}``.
-
-    Each trial perturbs every point by ``scale * SIGMA_P`` and every direction by ``scale * SIGMA_THETA`` per axis
-    (:func:`kneelib.limb.uncertainty.perturb_lines`, fixed ``seed``) and runs every method of
-    :func:`kneelib.limb.reconstruct_arm` on the same copy; a method that raises a ValueError (no admissible arm)
-    counts a failure and adds no error. With the paper's method the poses after the first four only choose among
-    the solutions, so its ambiguity warnings are silenced.
+    """:func:`kneelib.studies.arm_streams.noise_trials` on the plane's quantities :data:`PARAMS`: absolute errors
+    ``{method: {quantity: (T,) array}}`` (m) and failure counts ``{method: int}`` under the noise model scaled by
+    ``scale``, fixed ``seed``.
 
     >>> from kneelib.limb import patient
     >>> meas, truth, _ = reach_poses(patient("average_male"))
@@ -168,20 +160,7 @@ def noisy_trials(meas, truth, n_trials, seed, scale=1.0, methods=METHODS):
     >>> errs["lstsq"]["shoulder"].shape, fails
     ((2,), {'lstsq': 0})
     """
-    rng = np.random.default_rng(seed)
-    errs, fails = {m: [] for m in methods}, dict.fromkeys(methods, 0)
-    sigmas = {"sigma_p": scale * SIGMA_P, "sigma_theta": scale * SIGMA_THETA}
-    for _ in range(n_trials):
-        noisy = perturb_lines(*meas, *sigmas.values(), rng)
-        for m in methods:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", AmbiguousArmWarning)
-                r, _why = try_reconstruct(noisy, method=m, **sigmas)
-            if r is None:
-                fails[m] += 1
-            else:
-                errs[m].append(arm_errors(r, truth))
-    return {m: {p: np.abs([e[p] for e in errs[m]]) for p in PARAMS} for m in methods}, fails
+    return noise_trials(meas, truth, n_trials, seed, PARAMS, scale=scale, methods=methods)
 
 
 def _crb(meas, truth, scale=1.0):

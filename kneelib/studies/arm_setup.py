@@ -18,39 +18,14 @@ cells show only what they compute. Lengths in m, angles in rad, times in s.
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import os
-import sys
 from dataclasses import replace
 
 import numpy as np
 
 from kneelib.limb import model as lm
-from kneelib.viz.notebook import markdown_table
+from kneelib.viz.notebook import markdown_table, silenced
 
-
-@contextlib.contextmanager
-def _silenced(*fds):
-    """Send what C code writes to the file descriptors ``fds`` (1 stdout, 2 stderr) to the null device."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(fd) for fd in fds]
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        for fd in fds:
-            os.dup2(null, fd)
-        yield
-    finally:
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None).fflush(None)          # C's buffered output goes to the null device too
-        for fd, s in zip(fds, saved):
-            os.dup2(s, fd)
-            os.close(s)
-        os.close(null)
-
-
-with _silenced(2):
+with silenced(2):
     import pybullet  # noqa: F401,E402  (imported here, silently: it prints its build time to stderr)
 
 from kneelib.sim import rehab  # noqa: E402
@@ -119,7 +94,7 @@ def record(patient_name="average_male", movement_name="reach_forward", noise=Non
     >>> len(s.t), s.patient
     (11, 'average_male')
     """
-    with _silenced(1, 2):
+    with silenced(1, 2):
         return rehab.simulate_movement(patient_name, movement_name, noise=noise, duration=duration,
                                        tcp_source=tcp_source)
 

@@ -33,7 +33,7 @@ from kneelib.limb.uncertainty import (
     perturb_lines,
     weighted_system,
 )
-from kneelib.studies.arm_streams import arm_errors, try_reconstruct
+from kneelib.studies.arm_streams import noise_trials
 
 #: The errors the noise study reports (m), as :func:`kneelib.studies.arm_streams.arm_errors` names them.
 PARAMS = ("shoulder", "upper_arm_length", "elbow_offset", "wrist_offset", "hand_offset", "elbow_rms", "wrist_rms")
@@ -359,19 +359,7 @@ def noise_study(meas, truth, n_trials, seed, scale=1.0, methods=("paper", "lstsq
     >>> errors["lstsq"]["shoulder"].shape, fails
     ((2,), {'lstsq': 0})
     """
-    rng, errs, fails = np.random.default_rng(seed), {m: [] for m in methods}, dict.fromkeys(methods, 0)
-    sigmas = {"sigma_p": scale * SIGMA_P, "sigma_theta": scale * SIGMA_THETA}
-    for _ in range(n_trials):
-        noisy = perturb_lines(*meas, *sigmas.values(), rng)
-        for m in methods:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", AmbiguousArmWarning)   # the extra poses choose among solutions
-                r, _why = try_reconstruct(noisy, method=m, **sigmas)
-            if r is None:
-                fails[m] += 1
-            else:
-                errs[m].append(arm_errors(r, truth))
-    return {m: {p: np.abs([e[p] for e in errs[m]]) for p in PARAMS} for m in methods}, fails
+    return noise_trials(meas, truth, n_trials, seed, PARAMS, scale=scale, methods=methods)
 
 
 def shoulder_crb(meas, truth):

@@ -31,6 +31,7 @@ angles in rad, times in s.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -41,7 +42,8 @@ from kneelib.limb.model import SAMPLE_RATE, ArmTruth, Measurements, patient, seg
 from kneelib.limb.model import REST, ideal_measurements
 from kneelib.limb.reconstruct import reconstruct_arm
 from kneelib.limb.streaming import ESTIMATE_FIELDS, StreamingArmEstimator, settled_after, settling
-from kneelib.limb.uncertainty import arm_crb, arm_slow_bound
+from kneelib.limb.common import AmbiguousArmWarning
+from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, arm_crb, arm_slow_bound, perturb_lines
 from kneelib.viz.notebook import markdown_table
 
 FIELDS = ESTIMATE_FIELDS  # shoulder (d,), then the lengths: upper arm, forearm, elbow, wrist and hand offsets
@@ -232,6 +234,40 @@ def _fit_key(meas, options):
         h.update(repr(a.shape).encode())
         h.update(a.tobytes())
     return h.hexdigest(), repr(sorted((k, v if not isinstance(v, tuple) else list(v)) for k, v in options.items()))
+
+
+def noise_trials(meas, truth, n_trials, seed, params, *, scale=1.0, methods=("paper", "lstsq")):
+    """Monte Carlo of the reconstruction under the noise model scaled by ``scale``: absolute errors
+    ``{method: {quantity of params: (T,) array}}`` (m; the shoulder's as a distance, :func:`arm_errors`) and
+    failure counts ``{method: int}``.
+
+    Each trial perturbs every point by ``scale * SIGMA_P`` and every direction by ``scale * SIGMA_THETA`` per axis
+    (:func:`kneelib.limb.uncertainty.perturb_lines`, fixed ``seed``) and runs every method of
+    :func:`kneelib.limb.reconstruct_arm` on the same copy; a method that raises a ValueError (no admissible arm)
+    counts a failure and adds no error. With the paper's method the poses after the minimal ones only choose
+    among the solutions, so its ambiguity warnings are silenced.
+
+    >>> from kneelib.limb.model import ArmModel, random_joint_angles
+    >>> meas, truth = ideal_measurements(ArmModel(patient("average_male")),
+    ...                                  random_joint_angles(8, np.random.default_rng(0)))
+    >>> errs, fails = noise_trials(meas, truth, 2, 1, ("shoulder",), methods=("lstsq",))
+    >>> errs["lstsq"]["shoulder"].shape, fails
+    ((2,), {'lstsq': 0})
+    """
+    rng = np.random.default_rng(seed)
+    errs, fails = {m: [] for m in methods}, dict.fromkeys(methods, 0)
+    sigmas = {"sigma_p": scale * SIGMA_P, "sigma_theta": scale * SIGMA_THETA}
+    for _ in range(n_trials):
+        noisy = perturb_lines(*meas, *sigmas.values(), rng)
+        for m in methods:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", AmbiguousArmWarning)
+                r, _why = try_reconstruct(noisy, method=m, **sigmas)
+            if r is None:
+                fails[m] += 1
+            else:
+                errs[m].append(arm_errors(r, truth))
+    return {m: {p: np.abs([e[p] for e in errs[m]]) for p in params} for m in methods}, fails
 
 
 def pool(measurements):
@@ -911,7 +947,7 @@ def _cross(a, b):
 __all__ = [
     "DesignBound", "ERROR_NAMES", "FIELDS", "LENGTHS", "PUBLISHED", "Published", "RepeatStudy", "design_bound",
     "scaled_movement", "Settling", "WindowStudy",
-    "MinimalStudy", "angle_study", "angle_table", "arm_errors", "batch_vs_streaming", "comparison_table", "error_table", "estimate_row",
+    "MinimalStudy", "noise_trials", "angle_study", "angle_table", "arm_errors", "batch_vs_streaming", "comparison_table", "error_table", "estimate_row",
     "gimbal_sensitivity", "line_errors", "markdown_table", "minimal_study", "nominal_and_spread", "pool", "pool_truth", "profile_minima", "repeat_study", "restrict", "select",
     "settling_study", "sphere_profile", "true_lines", "truth_from_stream", "try_reconstruct", "window_study",
     "calibration_repeat_table", "design_markdown", "design_table", "gimbal_table", "minimal_table",

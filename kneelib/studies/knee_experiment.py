@@ -13,37 +13,12 @@ prints its build time to stderr once), so that a chapter that imports it first s
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import os
-import sys
-
 import numpy as np
 
 from kneelib.spatial import rotation_angle
+from kneelib.viz.notebook import silenced
 
-
-@contextlib.contextmanager
-def _silenced(*fds):
-    """Send what C code writes to the file descriptors ``fds`` (1 stdout, 2 stderr) to the null device."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(fd) for fd in fds]
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        for fd in fds:
-            os.dup2(null, fd)
-        yield
-    finally:
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None).fflush(None)          # C's buffered output goes to the null device too
-        for fd, saved_fd in zip(fds, saved):
-            os.dup2(saved_fd, fd)
-            os.close(saved_fd)
-        os.close(null)
-
-
-with _silenced(2):
+with silenced(2):
     import pybullet  # noqa: F401,E402  (imported here, silently: it prints its build time to stderr)
 
 

@@ -13,9 +13,12 @@ viewer instead.
 from __future__ import annotations
 
 import base64
+import contextlib
+import ctypes
 import html
 import os
 import re
+import sys
 from pathlib import Path
 
 from kneelib.viz import export, still
@@ -93,6 +96,34 @@ def show(scene, name, height=420, caption=""):
         f"{cap}</figure>"
     )
     return SceneDisplay(text, png)
+
+
+@contextlib.contextmanager
+def silenced(*fds):
+    """Send what C code writes to the file descriptors ``fds`` (1 stdout, 2 stderr) to the null device.
+
+    A chapter's strict build fails on anything a cell prints to stderr; PyBullet prints its build time there when
+    it is first imported, from C, past Python's ``sys.stderr``. The studies import it inside this.
+
+    >>> with silenced(1):
+    ...     os.write(1, b"not shown")
+    9
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(fd) for fd in fds]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        for fd in fds:
+            os.dup2(null, fd)
+        yield
+    finally:
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None).fflush(None)          # C's buffered output goes to the null device too
+        for fd, saved_fd in zip(fds, saved):
+            os.dup2(saved_fd, fd)
+            os.close(saved_fd)
+        os.close(null)
 
 
 def note(name, value):
