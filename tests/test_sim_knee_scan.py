@@ -7,6 +7,7 @@ import pytest
 from kneelib.knee.digitiser import DATA_SHEET, PAPER, Digitiser
 from kneelib.knee.isometry import isometry_map
 from kneelib.sim import knee_scan as ks
+from kneelib.studies.acl import length_error_sources
 from kneelib.sim.knee_data import SEEDS, load_knee_runs
 from kneelib.sim.knee_protocol import true_bone_frames
 from kneelib.knee.bones import KneeSpecimen
@@ -104,13 +105,13 @@ def test_bad_input_names_the_remedy(scans):
 
 
 def test_error_sources_add_up_to_the_measured_error_and_vanish_with_exact_inputs(runs, scans):
-    src = ks.length_error_sources(runs[:2], scans["data_sheet"], "paper")
+    src = length_error_sources(runs[:2], scans["data_sheet"], "paper")
     for k, run in enumerate(runs[:2]):
         reg = ks.register_run(k + 1, scans["data_sheet"], "paper")
         direct = ks.measured_lengths(run, scans["data_sheet"], reg) - ks.true_lengths(run)
         np.testing.assert_allclose(src["both"][k], direct, atol=1e-9)
     # the robot's pose error does not depend on the scan; the registration to exact pins leaves the digitiser only
-    exact = ks.length_error_sources(runs[:2], ks.scan_specimen(EXACT), "paper")
+    exact = length_error_sources(runs[:2], ks.scan_specimen(EXACT), "paper")
     np.testing.assert_allclose(exact["robot pose"], src["robot pose"], atol=1e-12)
     assert np.abs(exact["digitiser only"]).max() < 1e-9
     assert np.abs(src["digitiser only"]).max() > 1e-5

@@ -280,43 +280,6 @@ def measured_isometry_map(run, scans, reg, *, anatomy=None, poses=None, **grid):
     return map_from_lengths(ys, zs, P, lengths_of(P), tibial_B, lengths_of, tibial_frame="B")
 
 
-def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bundle="mid"):
-    """Where the ACL length error of each recorded pose comes from, signed, (runs, poses) arrays in m.
-
-    Swaps one simulated truth in at a time (:func:`kneelib.studies.acl.error_sources`): ``"both"`` measured
-    minus true; ``"registration"`` the registered insertions at the true sensor poses; ``"robot pose"`` the true
-    insertions at the measured sensor poses; ``"digitiser only"`` the registration to the *true* calibration points
-    (only the digitiser's error left). ``runs`` as from :func:`kneelib.sim.knee_data.load_knee_runs`, ``seeds``
-    default 1, 2, ...; ``poses`` precomputed :func:`sensor_poses` per run. ``scans``, ``method``, ``bundle`` as
-    :func:`measured_lengths`.
-
-    >>> from kneelib.sim.knee_data import load_knee_runs
-    >>> src = length_error_sources(load_knee_runs()[:2], scan_specimen())
-    >>> sorted(src), src["both"].shape                                 # 2 runs x 17 poses
-    (['both', 'digitiser only', 'registration', 'robot pose'], (2, 17))
-    >>> bool(np.abs(src["digitiser only"]).max() < np.abs(src["both"]).max())   # the digitiser alone: least
-    True
-    """
-    from kneelib.studies.acl import error_sources, sensor_in_base
-
-    a = KneeAnatomy()
-    seeds = range(1, len(runs) + 1) if seeds is None else seeds
-    out = {}
-    for k, (seed, run) in enumerate(zip(seeds, runs)):
-        P = sensor_poses(run["q"]) if poses is None else poses[k]
-        (R_BTi, p_BTi), (R_SFe, p_SFe) = true_bone_frames(seed)
-        truth = (R_SFe @ a.femoral_insertion(bundle) + p_SFe, R_BTi @ a.tibial_insertion(bundle) + p_BTi)
-        true_P = sensor_in_base(R_BTi, p_BTi, run["R_actual"], run["p_actual"], R_SFe, p_SFe)
-        exact_pins = {b: true_in_robot(seed, s, "calibration") for b, s in scans.items()}
-        for pins, keys in ((None, ("both", "registration", "robot pose")), (exact_pins, ("digitiser only",))):
-            reg = register_run(seed, scans, method, points=pins)
-            e = error_sources((insertion(scans["femur"], reg, bundle), insertion(scans["tibia"], reg, bundle)),
-                              truth, P, true_P)
-            for key in keys:
-                out.setdefault(key, []).append(e["registration" if key == "digitiser only" else key])
-    return {key: np.array(v) for key, v in out.items()}
-
-
 def worst_length_errors_over_scans(runs, digitiser, method="paper", *, n_scans=20, first_noise_seed=100, seeds=None,
                                    bundle="mid", poses=None):
     """Scan the specimen again ``n_scans`` times with fresh reading errors (same touched points) and return, per scan,

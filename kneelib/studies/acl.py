@@ -340,3 +340,42 @@ def optimum_stability(runs, scans, poses, n_noisy, digitiser=None, *, seeds=None
                      np.array([change(r, b)[0] for r, b in zip(runs, measured)]),
                      change(runs[0], noisy_best) if len(noisy_best) else np.zeros(0),
                      np.array([m.best_change for m in true]))
+
+
+def length_error_sources(runs, scans, method="paper", seeds=None, poses=None, bundle="mid"):
+    """Where the ACL length error of each recorded pose comes from, signed, (runs, poses) arrays in m.
+
+    Swaps one simulated truth in at a time (:func:`error_sources`): ``"both"`` measured
+    minus true; ``"registration"`` the registered insertions at the true sensor poses; ``"robot pose"`` the true
+    insertions at the measured sensor poses; ``"digitiser only"`` the registration to the *true* calibration points
+    (only the digitiser's error left). ``runs`` as from :func:`kneelib.sim.knee_data.load_knee_runs`, ``seeds``
+    default 1, 2, ...; ``poses`` precomputed :func:`kneelib.sim.knee_scan.sensor_poses` per run. ``scans``, ``method``, ``bundle`` as
+    :func:`kneelib.sim.knee_scan.measured_lengths`; the simulation is imported when this is called.
+
+    >>> from kneelib.sim.knee_data import load_knee_runs
+    >>> from kneelib.sim.knee_scan import scan_specimen
+    >>> src = length_error_sources(load_knee_runs()[:2], scan_specimen())
+    >>> sorted(src), src["both"].shape                                 # 2 runs x 17 poses
+    (['both', 'digitiser only', 'registration', 'robot pose'], (2, 17))
+    >>> bool(np.abs(src["digitiser only"]).max() < np.abs(src["both"]).max())   # the digitiser alone: least
+    True
+    """
+    from kneelib.sim.knee_protocol import true_bone_frames
+    from kneelib.sim.knee_scan import insertion, register_run, sensor_poses, true_in_robot
+
+    a = KneeAnatomy()
+    seeds = range(1, len(runs) + 1) if seeds is None else seeds
+    out = {}
+    for k, (seed, run) in enumerate(zip(seeds, runs)):
+        P = sensor_poses(run["q"]) if poses is None else poses[k]
+        (R_BTi, p_BTi), (R_SFe, p_SFe) = true_bone_frames(seed)
+        truth = (R_SFe @ a.femoral_insertion(bundle) + p_SFe, R_BTi @ a.tibial_insertion(bundle) + p_BTi)
+        true_P = sensor_in_base(R_BTi, p_BTi, run["R_actual"], run["p_actual"], R_SFe, p_SFe)
+        exact_pins = {b: true_in_robot(seed, s, "calibration") for b, s in scans.items()}
+        for pins, keys in ((None, ("both", "registration", "robot pose")), (exact_pins, ("digitiser only",))):
+            reg = register_run(seed, scans, method, points=pins)
+            e = error_sources((insertion(scans["femur"], reg, bundle), insertion(scans["tibia"], reg, bundle)),
+                              truth, P, true_P)
+            for key in keys:
+                out.setdefault(key, []).append(e["registration" if key == "digitiser only" else key])
+    return {key: np.array(v) for key, v in out.items()}
