@@ -15,7 +15,6 @@ problem (exercises are required of the chapters of Parts I-II only).
 from __future__ import annotations
 
 import argparse
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -24,22 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from kneelib.viz import pages  # noqa: E402
-
-CHAPTER_PARTS = ("Part I.", "Part II.")
-
-
-def pages_in_toc():
-    """(page, is a chapter of Parts I-II) for the root and every page of the table of contents, in its order."""
-    toc = (ROOT / "book" / "_toc.yml").read_text(encoding="utf-8")
-    names, keep = [(re.search(r"root:\s*(\S+)", toc).group(1), False)], False
-    for line in toc.splitlines():
-        if "caption:" in line:
-            keep = any(p in line for p in CHAPTER_PARTS)
-        m = re.match(r"\s*- file:\s*(\S+)", line)
-        if m:
-            names.append((m.group(1), keep))
-    return names
-
 
 def source_at(rev, name):
     """``book/<name>.md`` at git revision ``rev``, or None if it did not exist there."""
@@ -54,7 +37,8 @@ def main(argv=None):
     print(f"{'chapter':18s} {'before':>7s} {'now':>5s} {'exercises':>9s}  problems")
     total_before = total_now = 0
     problems = []
-    for name, chapter in pages_in_toc():
+    toc = (ROOT / "book" / "_toc.yml").read_text(encoding="utf-8")
+    for name, chapter in pages.toc_pages(toc):
         now = (ROOT / "book" / f"{name}.md").read_text(encoding="utf-8")
         old = source_at(args.before, name)
         b = pages.visible_code_lines(old) if old is not None else 0

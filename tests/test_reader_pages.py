@@ -17,21 +17,8 @@ BOOK = Path(__file__).resolve().parents[1] / "book"
 TOC = (BOOK / "_toc.yml").read_text(encoding="utf-8")
 
 
-def _toc_pages():
-    out, chapter = [re.search(r"root:\s*(\S+)", TOC).group(1)], set()
-    part = False
-    for line in TOC.splitlines():
-        if "caption:" in line:
-            part = "Part I." in line or "Part II." in line
-        m = re.match(r"\s*- file:\s*(\S+)", line)
-        if m:
-            out.append(m.group(1))
-            if part:
-                chapter.add(m.group(1))
-    return out, chapter
-
-
-PAGES, CHAPTERS = _toc_pages()
+PAGES = [name for name, _ in pages.toc_pages(TOC)]
+CHAPTERS = {name for name, chapter in pages.toc_pages(TOC) if chapter}
 # The code in view across the book before the chapters were trimmed for the reader: 2635 non-blank lines in the
 # code cells of every page (revision e9b0a1a). What stays in view is at most 40 % of it.
 VISIBLE_BEFORE = 2635

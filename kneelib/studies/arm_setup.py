@@ -9,7 +9,8 @@ orthoses. The chapter builds that experiment in simulation; this module holds wh
 * :func:`ideal_streams`: one movement recorded without noise, with PyBullet's forward kinematics and with the DH
   tables in double precision; :func:`tcp_gap` compares the two, :func:`peak_speed_fraction` checks the joint
   speeds against the data sheets;
-* :func:`noise_cases`: the same movement with robot repeatability only, orthosis slack only and both.
+* :func:`noise_cases`: the same movement with robot repeatability only, orthosis slack only and both;
+  :func:`line_rms` and :func:`noise_table`: how far each case's lines are off, beside the noise model.
 
 The simulation is :mod:`kneelib.sim.rehab`; nothing of it is needed by the reconstruction. PyBullet prints a
 banner when it is imported and a line each time it loads a robot; this module silences both, so that the chapter's
@@ -28,7 +29,8 @@ from kneelib.viz.notebook import markdown_table, silenced
 with silenced(2):
     import pybullet  # noqa: F401,E402  (imported here, silently: it prints its build time to stderr)
 
-from kneelib.sim import rehab  # noqa: E402
+from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA  # noqa: E402
+from kneelib.sim import rehab, robots  # noqa: E402
 
 PATIENT_HEADER = ("patient", "sex", "stature (mm)", "upper arm (mm)", "forearm (mm)", "hand (mm)", "source")
 ORTHOSIS_HEADER = ("patient", "segment", "frame", "distance from the proximal joint (mm)",
@@ -153,3 +155,43 @@ def noise_cases(patient_name="average_male", movement_name="reach_forward", nois
     models = dict(zip(NOISE_CASES, (replace(noise, slack_translation=0.0, slack_rotation=0.0),
                                     replace(noise, repeatability_scale=0.0), noise)))
     return {label: record(patient_name, movement_name, n, duration=duration) for label, n in models.items()}
+
+
+def line_rms(errors):
+    """RMS over both recorded lines of :func:`kneelib.studies.arm_streams.line_errors` ``errors``: ``(points m,
+    directions rad)``, the forearm's and the hand's samples together.
+
+    >>> p, d = line_rms({"forearm_point": np.full(4, 1e-3), "hand_point": np.full(4, 3e-3),
+    ...                  "forearm_dir": np.zeros(4), "hand_dir": np.full(4, 0.02)})
+    >>> round(p * 1e3, 6), round(d, 6)          # sqrt((1 + 9) / 2) mm, sqrt(0.02² / 2) rad
+    (2.236068, 0.014142)
+    """
+    points = np.r_[errors["forearm_point"], errors["hand_point"]]
+    directions = np.r_[errors["forearm_dir"], errors["hand_dir"]]
+    return float(np.sqrt(np.mean(np.square(points)))), float(np.sqrt(np.mean(np.square(directions))))
+
+
+def noise_table(errors, noise, q_home):
+    """Markdown table of what the robots report: the two error sources of ``noise`` (a
+    :class:`kneelib.sim.rehab.NoiseModel`; the UR5e's joint noise at ``q_home`` (6,) rad), the errors of the recorded
+    lines (``errors`` dict :data:`NOISE_CASES` label -> :func:`kneelib.studies.arm_streams.line_errors`), and the
+    reconstruction's noise model beside them.
+
+    >>> e = {"forearm_point": np.full(4, 1e-3), "hand_point": np.full(4, 1e-3),
+    ...      "forearm_dir": np.full(4, 0.01), "hand_dir": np.full(4, 0.01)}
+    >>> md = noise_table(dict.fromkeys(NOISE_CASES, e), rehab.NoiseModel(), np.zeros(6))
+    >>> md.splitlines()[5]
+    '| measured points, both | 1.00 mm RMS |'
+    """
+    both, rep = line_rms(errors[NOISE_CASES[2]]), line_rms(errors[NOISE_CASES[0]])
+    rows = [
+        ["orthosis slack, each cuff", f"{noise.slack_translation * 1e3:.1f} mm and "
+         f"{np.degrees(noise.slack_rotation):.1f}° RMS, {noise.slack_band[0]:.2f}-{noise.slack_band[1]:.1f} Hz"],
+        ["UR5e joint noise", f"{rehab.joint_sigma(robots.UR5E, q_home) * 1e6:.0f} µrad per joint"],
+        ["measured points, repeatability only", f"{rep[0] * 1e6:.0f} µm RMS"],
+        ["measured points, both", f"{both[0] * 1e3:.2f} mm RMS"],
+        ["measured directions, both", f"{np.degrees(both[1]):.2f}° RMS"],
+        ["the reconstruction's noise model (`kneelib.limb.uncertainty`)",
+         f"σ_p = {SIGMA_P * 1e3:.1f} mm and σ_θ = {np.degrees(SIGMA_THETA):.1f}° per axis"],
+    ]
+    return markdown_table(["error", "size"], rows)

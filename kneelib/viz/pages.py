@@ -65,6 +65,24 @@ class Cell:
     solution: bool
 
 
+def toc_pages(toc_text):
+    r"""``(page, chapter)`` for the root and every page of a jupyter-book ``_toc.yml`` text, in its order;
+    ``chapter`` is True for the pages of the parts whose caption starts "Part I." or "Part II.".
+
+    >>> toc = "root: preface\nparts:\n  - caption: Part I. Knee\n    chapters:\n      - file: wrench\n"
+    >>> toc_pages(toc + "  - caption: Back matter\n    chapters:\n      - file: notation\n")
+    [('preface', False), ('wrench', True), ('notation', False)]
+    """
+    names, part = [(re.search(r"root:\s*(\S+)", toc_text).group(1), False)], False
+    for line in toc_text.splitlines():
+        if "caption:" in line:
+            part = bool(re.search(r"caption:\s*\"?Part II?\.", line))
+        m = re.match(r"\s*- file:\s*(\S+)", line)
+        if m:
+            names.append((m.group(1), part))
+    return names
+
+
 def code_cells(text):
     """The ``{code-cell}`` blocks of a MyST notebook source, in order.
 
