@@ -29,6 +29,7 @@ import numpy as np
 from kneelib import mocap
 from kneelib.limb.frames import SHOULDER_SD
 from kneelib.spatial import rotation_angle
+from kneelib.viz.notebook import mm_text
 
 REPO = Path(__file__).resolve().parents[2]
 DATA_DIR = REPO / "data" / "real"
@@ -654,8 +655,7 @@ def subject_targets(arm, overall=None, per_task=None):
 
 
 # --------------------------------------------------------------------------- tables
-def _mm(x, digits=1):
-    return "-" if x is None or not np.isfinite(x) else f"{x * 1e3:.{digits}f}"
+_mm = mm_text   # m -> "12.3" for table cells (kneelib.viz.notebook.mm_text)
 
 
 def status_table(outcomes):

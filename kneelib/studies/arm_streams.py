@@ -44,7 +44,7 @@ from kneelib.limb.reconstruct import reconstruct_arm
 from kneelib.limb.streaming import ESTIMATE_FIELDS, StreamingArmEstimator, settled_after, settling
 from kneelib.limb.common import AmbiguousArmWarning
 from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA, arm_crb, arm_slow_bound, perturb_lines
-from kneelib.viz.notebook import markdown_table
+from kneelib.viz.notebook import markdown_table, mm_text
 
 FIELDS = ESTIMATE_FIELDS  # shoulder (d,), then the lengths: upper arm, forearm, elbow, wrist and hand offsets
 LENGTHS = FIELDS[1:]
@@ -866,8 +866,7 @@ def gimbal_sensitivity(elevations, sigma, *, n=400, plane=np.radians(60.0), axia
 
 
 # --------------------------------------------------------------------------- tables
-def _mm(x, digits=1):
-    return "-" if x is None or not np.isfinite(x) else f"{x * 1e3:.{digits}f}"
+_mm = mm_text   # m -> "12.3" for table cells (kneelib.viz.notebook.mm_text)
 
 
 def error_table(errors):
@@ -1128,8 +1127,7 @@ def minimal_table(study, truth, lstsq):
             med, fit = np.linalg.norm(nom[k][0] - truth.shoulder), np.linalg.norm(lstsq.shoulder - truth.shoulder)
         else:
             med, fit = nom[k][0] - getattr(truth, k), getattr(lstsq, k) - getattr(truth, k)
-        rows.append([FIELD_LABELS[k], f"{med * 1e3 + 0.0:.1f}", f"{nom[k][1] * 1e3 + 0.0:.1f}",
-                     f"{fit * 1e3 + 0.0:.1f}"])
+        rows.append([FIELD_LABELS[k], _mm(med), _mm(nom[k][1]), _mm(fit)])
     return markdown_table(["constant", "minimal sets: median minus truth (mm)", "their spread (mm)",
                            "least squares of all poses minus truth (mm)"], rows)
 
@@ -1260,7 +1258,7 @@ def streaming_table(pairs):
     """
     from kneelib.viz.stream_plots import FIELD_LABELS
 
-    rows = [[name] + ["-" if np.isnan(d[k]) else f"{round(d[k] * 1e3, 1) + 0.0:.1f}" for k in FIELDS]
+    rows = [[name] + [_mm(d[k]) for k in FIELDS]
             + [f"{robust_shoulder_se(b) * 1e3:.0f}", s.status] for name, (b, s, d) in pairs.items()]
     return markdown_table(["recording (streaming minus batch, mm)"] + [FIELD_LABELS[k] for k in FIELDS]
                           + ["batch: robust shoulder error (mm)", "streaming status"], rows)

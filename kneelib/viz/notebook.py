@@ -21,6 +21,8 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from kneelib.viz import export, still
 
 _NAME = re.compile(r"^[a-z0-9][a-z0-9-]*$")
@@ -137,6 +139,20 @@ def note(name, value):
     from myst_nb import glue
 
     glue(name, float(value), display=False)
+
+
+def mm_text(x, digits=1):
+    """A length ``x`` (m) as millimetres for a table cell, ``digits`` decimals; ``"-"`` for None, NaN or inf.
+
+    Rounded first, so that a tiny negative (a round-off of zero, whose sign depends on the BLAS kernel) prints
+    as ``0.0``, never as ``-0.0``.
+
+    >>> mm_text(0.01234), mm_text(-1e-15), mm_text(float("nan")), mm_text(0.5, 0)
+    ('12.3', '0.0', '-', '500')
+    """
+    if x is None or not np.isfinite(x):
+        return "-"
+    return f"{round(float(x) * 1e3, digits) + 0.0:.{digits}f}"
 
 
 def markdown_table(header, rows):
