@@ -241,6 +241,28 @@ def test_the_wrist_misses_by_a_dorsal_offset_in_every_fit(arms, fits):
         assert hand_copy > ar.TARGETS["wrist_rms"]          # missed against either copy of the reference
 
 
+
+def test_a_sliding_hand_cuff_moves_the_wrist_centre_by_its_slide_towards_the_cuff():
+    """The first-order result of kneelib.derivations.limb_frames.sliding_cuff_centre (shift = c, whatever h), on
+    the simulated wrist; within 3 % of c plus 0.1 mm (the finite bend's second-order terms), at several cuff
+    positions, with the gap below what the cuffs' position noise alone gives."""
+    import sympy as sp
+
+    from kneelib.derivations.limb_frames import sliding_cuff_centre
+    from kneelib.limb.uncertainty import SIGMA_P
+
+    centre, h, c = sliding_cuff_centre()
+    assert sp.simplify(centre - sp.Matrix([0, c])) == sp.zeros(2, 1) and not centre.has(h)
+    for hand in [(0.05, -0.03, 0.03), (0.08, 0.0, 0.05), (0.03, 0.02, 0.02)]:
+        rows = ar.sliding_cuff_fits((0.0, 0.01, 0.02), n=200, seed=3, wrist={"hand_cuff": hand})
+        assert abs(rows[0]["dorsal"]) < 1e-9 and rows[0]["gap"] < 1e-9          # no slide, no error
+        for r in rows[1:]:
+            assert abs(r["dorsal"] - r["slide"]) < 0.03 * r["slide"] + 1e-4, (hand, r)
+            assert abs(r["radial"]) < 0.02 * r["slide"] and abs(r["along"]) < 0.05 * r["slide"], (hand, r)
+            assert r["gap"] < np.sqrt(6) * SIGMA_P, (hand, r)
+    far = ar.sliding_cuff_fits((0.02,), wrist={"flexion": 60.0})[0]
+    assert far["gap"] > ar.sliding_cuff_fits((0.02,))[0]["gap"]             # a wider bend shows more of it
+
 def test_task_constants_differ_by_more_than_their_standard_errors(fits):
     for f in fits.values():
         sp = ar.task_spread(f["tasks"])

@@ -26,6 +26,10 @@ Null spaces (each a symbolic identity, :func:`wrist_null_single_axis`, :func:`el
 * a fixed point: when the elbow does not move (``R_U`` constant) every point of the forearm frame keeps its distance
   from the elbow, so ``(e_F, s = elbow, L = |e_F - elbow_F|)`` fits for every ``e_F``: no shoulder at all.
 
+A sliding cuff (:func:`sliding_cuff_centre`): a cuff that turns with the bone but lags behind it along the
+segment by ``c`` per radian appears to turn about a point ``c`` closer to it, whatever its distance from the
+joint; the frames model's wrist rows find that point, and their residual is second order in the bend.
+
 Tied shoulders (:func:`shoulder_prior_profile`): the prior ``s_k = s_0 + d_k``, ``d_k ~ N(0, sigma² I)``, adds
 ``sum_k |s_k - s_0|² / sigma²`` to the cost; ``s_0`` enters nothing else, so its minimum is at ``s_0 = mean
 s_k`` and the profiled cost is ``sum_k |s_k - mean s|² / sigma²``, the quadratic form of
@@ -207,5 +211,30 @@ def shoulder_prior_profile(K=3):
     return best, profiled, sp.hessian(profiled, s) / 2
 
 
+def sliding_cuff_centre():
+    """Where the frames model puts a joint centre when a cuff slides on the skin as the joint bends, to first order:
+    ``(apparent centre, h, c)`` in the plane of the bend (x along the segment, z towards the cuff).
+
+    The bone turns by ``theta`` about the true centre, the origin. The cuff sits at ``h`` from it, on the normal
+    ``z``, and turns with the bone, but the skin under it slides back along the segment by ``c`` per radian: its
+    origin is ``Rot(theta) ((0, h) + c theta (1, 0))``. The point ``q`` fixed in the cuff whose world velocity
+    vanishes at ``theta = 0`` is the centre about which the cuff appears to turn; it lies at ``(0, c)``, shifted by
+    ``c`` towards the cuff whatever ``h`` is, and the bend's own residual is second order in ``theta``.
+
+    >>> centre, h, c = sliding_cuff_centre()
+    >>> centre.T
+    Matrix([[0, c]])
+    """
+    theta, h, c = sp.Symbol("theta", real=True), sp.Symbol("h", positive=True), sp.Symbol("c", real=True)
+    q = sp.Matrix(sp.symbols("q_x q_z", real=True))
+    R = sp.Matrix([[sp.cos(theta), -sp.sin(theta)], [sp.sin(theta), sp.cos(theta)]])
+    cuff = sp.Matrix([0, h]) + c * theta * sp.Matrix([1, 0])
+    world = R * (cuff + q)                              # the cuff-fixed point q, in the world
+    velocity = sp.diff(world, theta).subs(theta, 0)
+    sol = sp.solve(list(velocity), list(q), dict=True)[0]
+    return sp.simplify(world.subs(sol).subs(theta, 0)), h, c
+
+
 __all__ = ["elbow_null_hinge", "jacobian", "pronation_breaks_hinge_family", "residual_covariance", "residuals",
-           "rot_axis", "shoulder_prior_profile", "symbols", "wrist_null_single_axis"]
+           "rot_axis", "shoulder_prior_profile", "sliding_cuff_centre", "symbols",
+           "wrist_null_single_axis"]

@@ -774,6 +774,69 @@ def wrist_offset_table(arms, overall, per_task):
                            "styloid midpoint, forearm vs hand cluster"], rows)
 
 
+#: Skin slides of the hand cuff simulated by :func:`sliding_cuff_fits`, per radian of wrist flexion (m/rad).
+SLIDES = (0.0, 0.005, 0.010, 0.020, 0.030)
+#: The simulated wrist: hand and forearm cuff origins relative to the true centre (m; x along the arm, distal +,
+#: y radial, z dorsal), and the uniform ranges of flexion and of radial-ulnar deviation (deg).
+SLIDE_WRIST = {"hand_cuff": (0.05, -0.03, 0.03), "forearm_cuff": (-0.10, 0.0, 0.03), "flexion": 35.0,
+               "deviation": 15.0}
+
+
+def sliding_cuff_fits(slides=SLIDES, *, n=400, seed=0, wrist=None):
+    """The wrist rows of the frames model (:func:`kneelib.mocap.fixed_point`, the point fixed in both cuffs) on a
+    simulated wrist whose hand cuff slides on the skin: the bone turns about the true centre by a flexion and a
+    deviation drawn uniformly from ``wrist`` (default :data:`SLIDE_WRIST`), the forearm moves at random, and the
+    hand cuff turns with the bone but lags behind it along the hand by ``c`` per radian of flexion, for each ``c``
+    of ``slides`` (m/rad). No measurement noise: what is left is the model's own error.
+
+    Returns a list of dicts: ``slide`` (c), ``along``, ``radial``, ``dorsal`` (the fitted centre minus the true one,
+    in the forearm's directions, m) and ``gap`` (RMS distance between the point's two copies, m).
+    :func:`kneelib.derivations.limb_frames.sliding_cuff_centre` predicts ``dorsal = c`` to first order.
+
+    >>> rows = sliding_cuff_fits((0.0, 0.01), n=100)
+    >>> [round(r["dorsal"] * 1e3, 1) + 0.0 for r in rows], rows[1]["gap"] < 0.002
+    ([0.0, 10.0], True)
+    """
+    from kneelib.spatial import random_rotations, rotation_about
+
+    w = {**SLIDE_WRIST, **(wrist or {})}
+    rng = np.random.default_rng(seed)
+    fe = np.radians(rng.uniform(-w["flexion"], w["flexion"], n))
+    ru = np.radians(rng.uniform(-w["deviation"], w["deviation"], n))
+    R_WF = random_rotations(n, rng, max_angle=1.5)
+    # the hand bone against the forearm: flexion about the radial axis y, deviation about the dorsal axis z
+    R_FH = np.einsum("nij,njk->nik", np.stack([rotation_about([0, 1, 0], a) for a in fe]),
+                     np.stack([rotation_about([0, 0, 1], b) for b in ru]))
+    h_F, h_H = np.asarray(w["forearm_cuff"]), np.asarray(w["hand_cuff"])
+    p_WF = R_WF @ h_F
+    rows = []
+    for c in slides:
+        lag = h_H[None, :] - c * fe[:, None] * np.array([1.0, 0.0, 0.0])   # the cuff in the hand bone's frame
+        p_WH = np.einsum("nij,nj->ni", R_WF, np.einsum("nij,nj->ni", R_FH, lag))
+        x_F, _, gap = mocap.fixed_point(R_WF, p_WF, np.einsum("nij,njk->nik", R_WF, R_FH), p_WH)
+        e = x_F + h_F                                          # the fitted centre relative to the true one
+        rows.append({"slide": float(c), "along": float(e[0]), "radial": float(e[1]), "dorsal": float(e[2]),
+                     "gap": gap})
+    return rows
+
+
+def sliding_cuff_table(rows, flexion=SLIDE_WRIST["flexion"]):
+    """Markdown table of :func:`sliding_cuff_fits` (mm): the slide per radian and at the largest flexion, the
+    centre's error in the three directions and the gap.
+
+    >>> print(sliding_cuff_table([{"slide": 0.01, "along": 0.0, "radial": 0.0, "dorsal": 0.01, "gap": 0.001}])
+    ...       .splitlines()[-1])
+    | 10.0 | 6.1 | 0.0 | 0.0 | 10.0 | 1.0 |
+    """
+    from kneelib.viz.notebook import markdown_table
+
+    at = np.radians(flexion)
+    body = [[_mm(r["slide"]), _mm(r["slide"] * at), _mm(r["along"]), _mm(r["radial"]), _mm(r["dorsal"]),
+             _mm(r["gap"])] for r in rows]
+    return markdown_table(["slide (mm/rad)", f"slide at {flexion:.0f}° (mm)", "along", "radial",
+                           "towards the cuff (dorsal)", "gap"], body)
+
+
 def target_table(targets):
     """Markdown table of :func:`subject_targets` per subject against :data:`TARGETS`.
 
