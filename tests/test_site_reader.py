@@ -49,7 +49,7 @@ from test_browser import FLAGS
 SITE = Path(__file__).resolve().parents[1] / "book" / "_build" / "html"
 PAGE_TIMEOUT_S = 25.0
 SETTLE_S = 0.6  # after the page is ready: late console messages and requests still count
-NETWORK_OFF = ["--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1", "--window-size=1200,900"]
+NETWORK_OFF = ["--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1", "--window-size=1280,900"]  # a common laptop window
 EXTERNAL = re.compile(r"^(https?:)?//", re.I)
 NOT_CHECKED = re.compile(r"^(https?|mailto|tel|data|javascript|blob):", re.I)
 FILE_NAME = re.compile(r"^[^\s/]*\.(png|svg|jpe?g|gif|webp)$|^[^\s]*/[^\s]*$", re.I)
@@ -247,6 +247,9 @@ GATHER = """(() => {
     font_errors: [...document.fonts].filter(f => f.status === "error").map(f => f.family),
     search_results: [...document.querySelectorAll("#search-results li a")].map(a => a.getAttribute("href")),
     search_status: (document.querySelector("#search-results .search-summary") || {}).textContent || "",
+    wide_code: [...document.querySelectorAll("div.cell_input pre")]
+      .filter(e => e.offsetParent !== null && e.scrollWidth > e.clientWidth + 1)
+      .map(e => e.textContent.split("\\n").reduce((a, b) => (b.length > a.length ? b : a), "").slice(0, 72)),
   };
 })()"""
 
@@ -427,6 +430,13 @@ def test_every_embedded_scene_draws(built_site, reading, page):
     assert not failed, f"{page}: scenes that did not draw: {failed}"
 
 
+@pytest.mark.parametrize("page", PAGES)
+def test_code_in_view_fits_its_column_without_scrolling(reading, page):
+    """Visible code cells (not collapsed) hold lines of up to 88 characters (kneelib.viz.pages.MAX_COLUMNS); in a
+    1280 px window book/_static/kneebook.css sets their font so that such a line needs no sideways scrolling."""
+    assert not reading["wide_code"], f"{page}: code cells that scroll sideways at 1280 px: {reading['wide_code']}"
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # every page, its HTML
 
@@ -588,6 +598,9 @@ BAD_PAGE = """<html><body><article class="bd-article">
 <a href="/abs.html">x</a> <a href="https://example.org/">external, not checked</a>
 <img src="_static/minus.png" alt="">
 </article>
+<div class="cell_input"><pre style="overflow:auto">short = 1
+wide = "xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx"</pre></div>
+<div class="cell_input"><pre style="overflow:auto">fits = True</pre></div>
 <script>console.error("made-up error"); throw new Error("made-up exception");</script>
 </body></html>"""
 
@@ -627,3 +640,4 @@ def test_reader_reports_console_errors_exceptions_and_failed_requests(chromium, 
     assert "console.error: made-up error" in errors
     assert "uncaught exception: Error: made-up exception" in errors
     assert "failed request: net::ERR_FILE_NOT_FOUND" in errors and "/_static/minus.png" in errors
+    assert seen["wide_code"] == ['wide = "' + "x" * 64]           # the wide cell, named by its longest line
