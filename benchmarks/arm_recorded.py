@@ -3,7 +3,12 @@ against the landmark reference, and the targets of the frames model with a per-r
 
 Run from the repository root (about a minute):
 
-    .venv/bin/python benchmarks/arm_recorded.py
+    .venv/bin/python benchmarks/arm_recorded.py                       # the two subjects of data/real/
+    .venv/bin/python benchmarks/arm_recorded.py --source DIR ADL003   # other subjects, from the original files
+
+``--source DIR``: a copy of the UE_ADLdatabase (``DIR/<subject>/<subject>*.csv``); the named subjects are compacted
+into a temporary folder as ``python -m kneelib data ue-adl`` would (kneelib.studies.arm_recorded.compact_subject)
+and measured the same way, so that subjects kept out of the book can grade it.
 
 Targets per subject (kneelib.studies.arm_recorded.TARGETS): elbow RMS within 20 mm of the epicondyle midpoint
 carried by the upper-arm cluster, wrist RMS within 15 mm of the styloid midpoint carried by the forearm cluster,
@@ -14,7 +19,9 @@ with the centre of the other three as a prior of TASK_CENTRE_SD per axis) of at 
 
 from __future__ import annotations
 
+import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -27,9 +34,10 @@ def _mm(x):
     return "     -" if x is None or x != x else f"{1e3 * x:6.1f}"
 
 
-def subject_figures(subject):
-    """Print one subject's models and targets; return the targets dict."""
-    arm = ar.build_arm(ar.load_subject(subject), subject)
+def subject_figures(subject, data_dir=None):
+    """Print one subject's models and targets (its compact file in ``data_dir``, default data/real/); return the
+    targets dict."""
+    arm = ar.build_arm(ar.load_subject(subject, data_dir), subject)
     print(f"\n{subject}: {arm.n} poses in {len(arm.segments)} recordings at {arm.rate:.0f} Hz, forearm between "
           f"landmarks {1e3 * arm.forearm_length:.1f} mm")
     runs = {"lines (the paper's)": ar.run_lines_model(arm), "frames, one shoulder": ar.run_frames_model(arm, "fixed"),
@@ -58,10 +66,24 @@ def subject_figures(subject):
     return t
 
 
-def main():
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("subjects", nargs="*", default=list(ar.SUBJECTS), help="subject names (default: %(default)s)")
+    parser.add_argument("--source", help="the original UE_ADLdatabase folder to compact the subjects from")
+    args = parser.parse_args(argv)
     t0 = time.perf_counter()
-    for subject in ar.SUBJECTS:
-        subject_figures(subject)
+    with tempfile.TemporaryDirectory() as tmp:
+        data_dir = None
+        if args.source:
+            data_dir = Path(tmp)
+            for subject in args.subjects:
+                ar.compact_subject(args.source, subject, data_dir)
+        summary = {s: subject_figures(s, data_dir) for s in args.subjects}
+    print("\nper subject, targets met: " + "; ".join(
+        f"{s} {sum(t.get('met', {}).values())}/{len(ar.TARGETS)} ({t.get('status')})" for s, t in summary.items()))
+    ok_far = [s for s, t in summary.items() if t.get("status") == "ok"
+              and any(abs(t.get(k, 0.0)) > 2 * v for k, v in ar.TARGETS.items())]
+    print(f"status 'ok' with an error beyond twice its target: {ok_far or 'none'}")
     print(f"\n({time.perf_counter() - t0:.0f} s)")
 
 

@@ -99,6 +99,40 @@ def test_compact_files_match_the_original_trials(tmp_path):
     np.testing.assert_allclose(compact.markers["RLAR1"], original.markers["RLAR1"][::ar.STEP], atol=6e-5)
 
 
+
+def _vicon_file(path, names, frames, rng):
+    """A small Vicon Nexus export with markers ``names`` (random positions, mm) over ``frames`` frames."""
+    head = ",,".join(f"S:{n}," for n in names)
+    lines = ["Trajectories", "100", ",," + head, "Frame,Sub Frame," + ",".join(["X,Y,Z"] * len(names)),
+             ",," + ",".join(["mm,mm,mm"] * len(names))]
+    for f in range(1, frames + 1):
+        lines.append(f"{f},0," + ",".join(f"{v:.1f}" for v in rng.normal(0, 300, 3 * len(names))))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def test_a_subject_with_a_trial_and_a_marker_fewer_still_compacts_and_says_so(tmp_path):
+    rng = np.random.default_rng(5)
+    folder = tmp_path / "ADL099"
+    folder.mkdir()
+    clusters = [m for m in ar.MARKERS if m not in ar.LANDMARKS]
+    _vicon_file(folder / "ADL099_static.csv", list(ar.MARKERS), 3, rng)
+    _vicon_file(folder / "ADL099FR1.csv", clusters + ["RFTP"], 10, rng)       # no sternum marker
+    _vicon_file(folder / "ADL099DR2.csv", clusters + ["RFTP", "STRN"], 10, rng)
+    said = []
+    path = ar.compact_subject(tmp_path, "ADL099", tmp_path / "out", log=said.append)
+    trials = ar.load_subject("ADL099", tmp_path / "out")
+    assert list(trials) == ["ADL099_static", "ADL099FR1", "ADL099DR2"] and path.is_file()
+    assert np.isnan(trials["ADL099FR1"].markers["STRN"]).all() and len(trials["ADL099DR2"].frames) == 2
+    assert "not there: ADL099FR2" in said[0] and "ADL099DR1" in said[0] and "STRN in ADL099FR1" in said[0]
+    _vicon_file(folder / "ADL099CR1.csv", clusters[:-1], 10, rng)                  # a cluster marker missing
+    with pytest.raises(ValueError, match=r"ADL099CR1.csv: markers \['RHAN4'\] are missing"):
+        ar.compact_subject(tmp_path, "ADL099", tmp_path / "out", log=said.append)
+    (folder / "ADL099CR1.csv").unlink()
+    for f in folder.glob("ADL099[FD]R*.csv"):
+        f.unlink()
+    with pytest.raises(ValueError, match="no right-arm movement trial"):
+        ar.compact_subject(tmp_path, "ADL099", tmp_path / "out", log=said.append)
+
 # ------------------------------------------------------------------ the chapter's claims
 @pytest.fixture(scope="module")
 def arms():

@@ -87,8 +87,12 @@ def _source_file(folder, stem):
 
 def compact_subject(source, subject, out_dir, step=STEP, log=print):
     """Write ``out_dir/ue-adl-<subject>.csv`` from the original layout ``source/<subject>/<subject>*.csv``: the
-    static trial at full rate and the 20 right-arm trials at every ``step``-th frame, markers :data:`MARKERS`
+    static trial at full rate and the right-arm trials at every ``step``-th frame, markers :data:`MARKERS`
     only (mocap.write_compact_csv). Returns the path.
+
+    The static trial and the four clusters are required (ValueError naming what is missing). A movement trial that
+    is not there is left out, and a sternum or fingertip marker that a trial lacks is a gap, each said in the log:
+    a subject recorded with a trial or a marker fewer still compacts.
 
     >>> compact_subject("/nowhere", "ADL001", "/tmp")
     Traceback (most recent call last):
@@ -96,22 +100,44 @@ def compact_subject(source, subject, out_dir, step=STEP, log=print):
     ValueError: ADL001_static.csv is not in /nowhere/ADL001; point KNEELIB_UE_ADL at a copy of the UE_ADLdatabase
     """
     folder = Path(source) / subject
-    trials = {}
+    required = [m for m in MARKERS if m not in LANDMARKS]
+    optional = ("RFTP", "STRN")
+    trials, absent, gaps = {}, [], set()
     for stem in [static_name(subject)] + [trial_name(subject, t, k) for t in TASKS for k in TRIALS]:
-        tr = mocap.read_vicon_csv(_source_file(folder, stem), keep=[m for m in MARKERS if m not in LANDMARKS[:4]]
-                                  if stem != static_name(subject) else MARKERS)
-        s = 1 if stem == static_name(subject) else step
-        trials[stem] = mocap.Trajectories(tr.rate, tr.frames[::s], {k: v[::s] for k, v in tr.markers.items()},
-                                          tr.subject)
+        static = stem == static_name(subject)
+        try:
+            path = _source_file(folder, stem)
+        except ValueError:
+            if static:
+                raise
+            absent.append(stem)
+            continue
+        tr = mocap.read_vicon_csv(path)
+        need = required + (list(LANDMARKS[:4]) + ["RFTP"] if static else [])
+        missing = [m for m in need if m not in tr.markers]
+        if missing:
+            raise ValueError(f"{path.name}: markers {missing} are missing (it has {sorted(tr.markers)[:8]}...); "
+                             "the arm's four clusters and, in the static trial, the epicondyles, styloids and "
+                             "fingertip are needed")
+        gaps.update(f"{m} in {stem}" for m in optional if m not in tr.markers)
+        k = 1 if static else step
+        keep = MARKERS if static else [m for m in MARKERS if m not in LANDMARKS[:4]]
+        trials[stem] = mocap.Trajectories(tr.rate, tr.frames[::k],
+                                          {m: v[::k] for m, v in tr.markers.items() if m in keep}, tr.subject)
+    if len(trials) == 1:
+        raise ValueError(f"{subject}: no right-arm movement trial ({trial_name(subject, 'F', 1)}.csv ...) in {folder}")
     path = mocap.write_compact_csv(trials, compact_path(subject, out_dir), MARKERS)
-    log(f"  {path.name}: {len(trials)} trials, {sum(len(t.frames) for t in trials.values())} rows")
+    log(f"  {path.name}: {len(trials)} trials, {sum(len(t.frames) for t in trials.values())} rows"
+        + (f"; not there: {', '.join(absent)}" if absent else "")
+        + (f"; gaps throughout: {', '.join(sorted(gaps))}" if gaps else ""))
     return path
 
 
-def write_ue_adl_data(out, fast=False, log=print, source=None):
-    """``python -m kneelib data ue-adl``: the compact copies of subjects :data:`SUBJECTS` into ``out``, from the
-    original repository at ``source`` (default: the environment variable ``KNEELIB_UE_ADL``), plus its licence.
-    Without a source it writes nothing and says how to get one. ``fast`` is accepted and ignored (no simulation).
+def write_ue_adl_data(out, fast=False, log=print, source=None, subjects=SUBJECTS):
+    """``python -m kneelib data ue-adl``: the compact copies of ``subjects`` (default :data:`SUBJECTS`) into ``out``,
+    from the original repository at ``source`` (default: the environment variable ``KNEELIB_UE_ADL``), plus its
+    licence. Without a source it writes nothing and says how to get one. ``fast`` is accepted and ignored (no
+    simulation).
 
     >>> import os
     >>> os.environ.pop(SOURCE_ENV, None) and None
@@ -125,7 +151,7 @@ def write_ue_adl_data(out, fast=False, log=print, source=None):
         return []
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [compact_subject(source, s, out, log=log) for s in SUBJECTS]
+    paths = [compact_subject(source, s, out, log=log) for s in subjects]
     licence = Path(source) / "LICENSE"
     if licence.is_file():
         (out / "ue-adl-LICENSE").write_text(licence.read_text(encoding="utf-8"), encoding="utf-8")
