@@ -85,5 +85,5 @@ sphinx:
     # kernels, default one per core), longest first. It orders them by the seconds each took in the last build
     # (_build/.jupyter_cache-times.json); on a fresh clone by these rough figures (s, 2-core machine; only the
     # order matters, and a chapter not listed counts as short).
-    kneelib_execution_seconds: {arm_streams: 145, digitising: 50, arm_plane: 45, arm_space: 40, payload: 30,
-                                knee_experiment: 30, arm_recorded: 25, tcp: 20, acl: 15}
+    kneelib_execution_seconds: {arm_streams: 65, arm_recorded: 55, digitising: 50, arm_plane: 45, arm_space: 40,
+                                payload: 30, knee_experiment: 30, tcp: 20, acl: 15}

@@ -4,6 +4,7 @@
     python -m kneelib data arm             # data/arm/: the rehabilitation cell's 500 Hz streams
     python -m kneelib data arm --fast --out /tmp/arm    # short streams (the first second) elsewhere
     python -m kneelib data acl             # data/knee/acl_length.csv, scans.csv, calibration_points.csv
+    python -m kneelib data arm-repeats     # data/arm-repeats/: repeated sessions in the cell, fitted
     KNEELIB_UE_ADL=/path/to/UE_ADLdatabase python -m kneelib data ue-adl   # data/real/ue-adl-SUBJECT.csv
 
     python -m kneelib figures --list                    # every named figure, table and scene, with its chapter
@@ -36,6 +37,8 @@ DATASETS = {
     "acl": ("kneelib.sim.acl_data:write_acl_data", "the digitiser's scans registered to the ten knee runs and the ACL's "
                                                    "length through them, into data/knee/ (issue 4; needs the knee "
                                                    "runs)"),
+    "arm-repeats": ("kneelib.studies.arm_streams:write_repeats", "repeated sessions of the average man in the "
+                    "rehabilitation cell, simulated and fitted (eight seeds of the noise), into data/arm/"),
     "ue-adl": ("kneelib.studies.arm_recorded:write_ue_adl_data", "upper-limb motion capture of two subjects "
                "(UE_ADLdatabase), compacted into data/real/ from the original files that KNEELIB_UE_ADL points at"),
 }
@@ -61,7 +64,7 @@ def run_data(args):
     >>> run_data(build_parser().parse_args(["data", "nope"]))
     Traceback (most recent call last):
     ...
-    SystemExit: error: unknown data set(s) nope; choose from acl, arm, knee, ue-adl
+    SystemExit: error: unknown data set(s) nope; choose from acl, arm, arm-repeats, knee, ue-adl
     """
     names = args.datasets or list(DATASETS)          # in DATASETS order: acl reads the knee runs
     unknown = [n for n in names if n not in DATASETS]

@@ -81,3 +81,28 @@ def test_cli_names_its_data_sets_and_refuses_fast_data_over_the_committed_files(
         main(["data", "knee-nope", "--out", "/nonexistent"])
     with pytest.raises(ValueError, match="unknown data set"):
         writer("nope")
+
+
+def test_regenerated_first_repeated_session_matches_the_committed_file_and_reads_back(tmp_path):
+    """data/arm-repeats/: `data arm-repeats --fast` writes the first seed's sessions, the start of the committed
+    file within ARM_REPEATS; read back, they are the RepeatStudy that simulate_repeats returns (12 digits)."""
+    from kneelib.sim.reproducibility import ARM_REPEATS
+    from kneelib.studies import arm_streams as st
+
+    assert main(["data", "arm-repeats", "--fast", "--out", str(tmp_path)]) == 0
+    new, old = tmp_path / st.REPEAT_FILE, st.REPEAT_DIR / st.REPEAT_FILE
+    c = assert_reproduces(new, old, ARM_REPEATS, prefix=True)
+    assert c.rows == len(st.repeat_designs()) and set(c.worst) == {"m"}
+    fresh, back = st.simulate_repeats(st.REPEAT_SEEDS[:1]), st.read_repeats(new)
+    for design, r in fresh.items():
+        b = back[design]
+        assert b.seeds.tolist() == r.seeds.tolist() == [1]
+        for field in st.FIELDS:
+            np.testing.assert_allclose(b.estimates[field], r.estimates[field], rtol=1e-11)
+            np.testing.assert_allclose(b.std_errors_robust[field], r.std_errors_robust[field], rtol=1e-11)
+        for name in st.ERROR_NAMES:
+            np.testing.assert_allclose(b.errors[name], r.errors[name], rtol=1e-11, atol=1e-15)
+    committed = st.read_repeats()
+    assert all(r.seeds.tolist() == list(st.REPEAT_SEEDS) for r in committed.values())
+    with pytest.raises(ValueError, match="data arm-repeats"):
+        st.read_repeats(tmp_path / "nowhere.csv")

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 # Columns that name what a row is (or an input of the experiment): always equal, never within a tolerance.
-LABELS = ("step", "run", "gain", "stable")
+LABELS = ("step", "run", "gain", "stable", "seed")
 _SUFFIX = (("_deg", "deg"), ("_mm", "mm"), ("_Nm", "N·m"), ("_N", "N"), ("_rad", "rad"), ("_m", "m"),
            ("_s", "s"))  # checked in this order: "_Nm" before "_N", "_mm" before "_m"
 
@@ -69,6 +69,13 @@ GAIN_STUDY = {"N": 1e-3, "N·m": 1e-4}
 #: rounding (1.2e-7 at most): tolerance 2 um (two printed units) and 5e-7 for quaternions, far below the
 #: robots' 8 um noise.
 ARM = {"s": 1e-9, "m": 2e-6, "1": 5e-7}
+
+#: ``data/arm/average_male_repeats.csv`` (``data arm-repeats``; ``--fast``: the first seed), the repeated sessions
+#: fitted. Measured on the first seed: 3.0e-11 m with ``OPENBLAS_CORETYPE=Prescott``, 1.4e-11 m with
+#: ``=Sandybridge``, 0 with ``NPY_DISABLE_CPU_FEATURES=X86_V3``. The tolerance is that of the streams the fits
+#: come from (:data:`ARM`, a float32 rounding in a TCP frame), since a least-squares fit over thousands of poses
+#: moves by less than its inputs; three orders below the millimetres the chapter reports.
+ARM_REPEATS = {"m": 2e-6}
 
 #: ``acl_length.csv``, ``scans.csv``, ``calibration_points.csv`` made by ``data acl`` from the committed runs.
 #: Measured: identical files with all four settings, at full precision 2.7e-12 mm; tolerance ten units of the

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -1160,6 +1161,124 @@ def repeated_sessions(simulate, orthoses, seeds, designs):
 
     out = {name: repeat_study(lambda seed, ms=tuple(ms): session(seed, ms), seeds) for name, ms in designs.items()}
     memo.clear()
+    return out
+
+
+#: The repeated sessions of book/arm_streams.md: the patient, the noise's seeds (one session each), and the file
+#: in data/arm-repeats/ that ``python -m kneelib data arm-repeats`` writes them to (:func:`write_repeats`).
+REPEAT_PATIENT = "average_male"
+REPEAT_SEEDS = tuple(range(1, 9))
+REPEAT_FILE = "average_male_repeats.csv"
+REPEAT_DIR = Path(__file__).resolve().parents[2] / "data" / "arm-repeats"
+
+
+def repeat_designs():
+    """The two session designs the repeated sessions are fitted as: dict name -> movement names.
+
+    >>> {k: len(v) for k, v in repeat_designs().items()}
+    {'therapy': 3, 'with calibration': 4}
+    """
+    from kneelib.sim import rehab
+
+    return {"therapy": tuple(rehab.THERAPY_MOVEMENTS), "with calibration": tuple(rehab.ARM_MOVEMENTS)}
+
+
+def simulate_repeats(seeds=REPEAT_SEEDS, patient_name=REPEAT_PATIENT, duration=float("inf")):
+    """Repeated sessions of one patient: each movement simulated whole (:func:`kneelib.sim.rehab.simulate_movement`)
+    with each seed of the noise, once, and fitted as each design of :func:`repeat_designs`
+    (:func:`repeated_sessions`). Returns dict design -> :class:`RepeatStudy`. About 3.6 s per seed.
+
+    >>> r = simulate_repeats([1], duration=2.0)
+    >>> list(r), r["therapy"].seeds.tolist()
+    (['therapy', 'with calibration'], [1])
+    """
+    from kneelib.sim import rehab
+    from kneelib.viz.notebook import silenced
+
+    def record(movement, seed):
+        with silenced():                     # PyBullet's banner, from C
+            return rehab.simulate_movement(patient_name, movement, seed=seed, duration=duration)
+
+    orthoses = rehab.cell_orthoses(patient(patient_name))
+    return repeated_sessions(record, orthoses, list(seeds), repeat_designs())
+
+
+def _repeat_columns():
+    cols = [f"shoulder_{a}_m" for a in "xyz"] + [f"{k}_m" for k in LENGTHS]
+    cols += [f"error_{k}_m" for k in ERROR_NAMES]
+    return cols + [f"se_{k}_m" for k in FIELDS] + [f"se_robust_{k}_m" for k in FIELDS]
+
+
+def repeats_table_rows(studies):
+    """The rows of :data:`REPEAT_FILE`: ``(header, rows)``, a row per design and seed: the estimates (shoulder
+    x, y, z and the lengths), the errors against the truth, the white and the robust standard errors (m; ``nan``
+    where a session identified nothing).
+
+    >>> h, rows = repeats_table_rows(simulate_repeats([1], duration=2.0))
+    >>> h[:4], [r[:2] for r in rows]
+    (['design', 'seed', 'shoulder_x_m', 'shoulder_y_m'], [['therapy', '1'], ['with calibration', '1']])
+    """
+    header, rows = ["design", "seed"] + _repeat_columns(), []
+    for design, r in studies.items():
+        for i, seed in enumerate(r.seeds):
+            values = list(r.estimates["shoulder"][i]) + [r.estimates[k][i] for k in LENGTHS]
+            values += [r.errors[k][i] for k in ERROR_NAMES]
+            values += [r.std_errors[k][i] for k in FIELDS] + [r.std_errors_robust[k][i] for k in FIELDS]
+            rows.append([design, str(int(seed))] + [f"{float(v):.12g}" for v in values])
+    return header, rows
+
+
+def write_repeats(out_dir, fast=False, log=print):
+    """``python -m kneelib data arm-repeats``: :func:`simulate_repeats` written to ``out_dir/``:data:`REPEAT_FILE`
+    (``fast``: the first seed only, the same rows as the committed file starts with). Returns the paths.
+
+    The first seed, regenerated, is the committed file's start within
+    :data:`kneelib.sim.reproducibility.ARM_REPEATS` (data/README.md, "Reproducible"); ``tests/test_data_arm.py``
+    checks it.
+    """
+    import csv
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = REPEAT_SEEDS[:1] if fast else REPEAT_SEEDS
+    header, rows = repeats_table_rows(simulate_repeats(seeds))
+    rows.sort(key=lambda r: (int(r[1]), r[0]))            # by seed: a fast file is the full one's start
+    path = out / REPEAT_FILE
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+    log(f"  {path.name}: {len(seeds)} sessions of {REPEAT_PATIENT}, fitted as {len(repeat_designs())} designs")
+    return [path]
+
+
+def read_repeats(path=None):
+    """The repeated sessions from :data:`REPEAT_FILE` (default the committed one): dict design ->
+    :class:`RepeatStudy`, as :func:`simulate_repeats` returns them (data/arm-repeats/ by default).
+
+    >>> r = read_repeats()
+    >>> list(r), r["therapy"].seeds.tolist() == list(REPEAT_SEEDS), r["therapy"].summary()["shoulder"]["n"]
+    (['therapy', 'with calibration'], True, 8)
+    """
+    import csv
+
+    path = Path(path or REPEAT_DIR / REPEAT_FILE)
+    if not path.is_file():
+        raise ValueError(f"{path} is missing; write it with `python -m kneelib data arm-repeats`")
+    with path.open(encoding="utf-8") as fh:
+        table = list(csv.DictReader(fh))
+    if not table or set(_repeat_columns()) - set(table[0]):
+        raise ValueError(f"{path}: not a repeated-sessions table (columns {_repeat_columns()[:3]}...); rewrite it "
+                         "with `python -m kneelib data arm-repeats`")
+    out = {}
+    for design in dict.fromkeys(r["design"] for r in table):
+        rows = [r for r in table if r["design"] == design]
+        col = lambda name: np.array([float(r[name]) for r in rows])  # noqa: E731
+        est = {"shoulder": np.stack([col(f"shoulder_{a}_m") for a in "xyz"], axis=1),
+               **{k: col(f"{k}_m") for k in LENGTHS}}
+        out[design] = RepeatStudy(col("seed").astype(int), est, {k: col(f"error_{k}_m") for k in ERROR_NAMES},
+                                  {k: col(f"se_{k}_m") for k in FIELDS},
+                                  {k: col(f"se_robust_{k}_m") for k in FIELDS})
     return out
 
 
