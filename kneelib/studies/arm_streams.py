@@ -1234,7 +1234,15 @@ def write_repeats(out_dir, fast=False, log=print):
 
     The first seed, regenerated, is the committed file's start within
     :data:`kneelib.sim.reproducibility.ARM_REPEATS` (data/README.md, "Reproducible"); ``tests/test_data_arm.py``
-    checks it.
+    checks it:
+
+    >>> import tempfile
+    >>> from kneelib.sim.reproducibility import ARM_REPEATS, compare_csv
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     [path] = write_repeats(tmp, fast=True, log=lambda line: None)
+    ...     same = compare_csv(path, REPEAT_DIR / REPEAT_FILE, ARM_REPEATS, prefix=True)
+    >>> path.name, same.rows, same.ok
+    ('average_male_repeats.csv', 2, True)
     """
     import csv
 
