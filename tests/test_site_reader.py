@@ -250,6 +250,10 @@ GATHER = """(() => {
     wide_code: [...document.querySelectorAll("div.cell_input pre")]
       .filter(e => e.offsetParent !== null && e.scrollWidth > e.clientWidth + 1)
       .map(e => e.textContent.split("\\n").reduce((a, b) => (b.length > a.length ? b : a), "").slice(0, 72)),
+    wide_tables: [...document.querySelectorAll("article table")]
+      .filter(t => t.offsetParent !== null && t.parentElement
+              && t.getBoundingClientRect().width > t.parentElement.clientWidth + 1)
+      .map(t => ((t.querySelector("caption") || {}).textContent || t.textContent).trim().slice(0, 60)),
   };
 })()"""
 
@@ -437,6 +441,13 @@ def test_code_in_view_fits_its_column_without_scrolling(reading, page):
     assert not reading["wide_code"], f"{page}: code cells that scroll sideways at 1280 px: {reading['wide_code']}"
 
 
+@pytest.mark.parametrize("page", PAGES)
+def test_tables_fit_their_column_without_scrolling(reading, page):
+    """Every visible table is no wider than the block that holds it in a 1280 px window (book/_static/kneebook.css
+    sets the cells' text and padding; a table with more columns than that allows must be split or merged)."""
+    assert not reading["wide_tables"], f"{page}: tables that scroll sideways at 1280 px: {reading['wide_tables']}"
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # every page, its HTML
 
@@ -597,6 +608,8 @@ BAD_PAGE = """<html><body><article class="bd-article">
 <a href="good.html#there">ok</a> <a href="good.html#nowhere">x</a> <a href="missing.html">x</a> <a href="#f1">ok</a>
 <a href="/abs.html">x</a> <a href="https://example.org/">external, not checked</a>
 <img src="_static/minus.png" alt="">
+<div style="width:300px;overflow:auto"><table><caption>A wide table</caption><tr><td>wwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwwww</td></tr></table></div>
+<div style="width:300px;overflow:auto"><table><caption>A narrow table</caption><tr><td>ok</td></tr></table></div>
 </article>
 <div class="cell_input"><pre style="overflow:auto">short = 1
 wide = "xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx"</pre></div>
@@ -641,3 +654,4 @@ def test_reader_reports_console_errors_exceptions_and_failed_requests(chromium, 
     assert "uncaught exception: Error: made-up exception" in errors
     assert "failed request: net::ERR_FILE_NOT_FOUND" in errors and "/_static/minus.png" in errors
     assert seen["wide_code"] == ['wide = "' + "x" * 64]           # the wide cell, named by its longest line
+    assert seen["wide_tables"] == ["A wide table"]                     # named by its caption

@@ -124,14 +124,14 @@ def table2_markdown(max_poses=6):
     """Markdown of Table 2 as printed beside the SymPy recount and the exact ranks, for 1 to ``max_poses`` poses.
 
     >>> table2_markdown(2).splitlines()[2]
-    '| 1 | 15 | 11 | 15 | 11 | 11 | 12 | 11 | no |'
+    '| 1 | 15 / 11 | 15 / 11 | 11 | 12 | 11 | no |'
     """
-    rows = ["| poses | unknowns (printed) | equations (printed) | unknowns (SymPy) | equations (SymPy) | rank "
-            "| all rows | rank of all rows | determined |", "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| poses | unknowns / equations, paper | unknowns / equations, SymPy | rank | all rows | their rank "
+            "| unique |", "|---|---|---|---|---|---|---|"]
     printed = {n: (u, e) for n, u, e in dl.TABLE2_PRINTED}
     for r in dl.table2_ranks(max_poses):
         pu, pe = printed.get(r["poses"], ("-", "-"))
-        rows.append(f"| {r['poses']} | {pu} | {pe} | {r['unknowns']} | {r['equations']} | {r['rank']} | "
+        rows.append(f"| {r['poses']} | {pu} / {pe} | {r['unknowns']} / {r['equations']} | {r['rank']} | "
                     f"{r['equations_all']} | {r['rank_all']} | {'yes' if r['identifiable'] else 'no'} |")
     return "\n".join(rows)
 

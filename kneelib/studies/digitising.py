@@ -221,14 +221,13 @@ def tre_table(summary):
     >>> row = {k: 0.1 for k in ("fitzpatrick", "lin_lstsq", "mc_lstsq", "lin_paper", "mc_paper", "pred_lstsq",
     ...                         "pred_paper", "sim_lstsq", "sim_paper")}
     >>> print(tre_table({("tibia", "paper"): row}).splitlines()[2])
-    | tibia | paper | 0.100 | 0.100 | 0.100 | 0.100 | 0.100 | 0.100 / 0.100 | 0.100 / 0.100 |
+    | tibia | paper | 0.100 | 0.100 / 0.100 | 0.100 / 0.100 | 0.100 / 0.100 | 0.100 / 0.100 |
     """
-    header = ["bone", "digitiser", "Fitzpatrick", "first order, lstsq", "MC, lstsq", "first order, paper",
-              "MC, paper", "predicted point error, lstsq / paper", "simulated (pooled), lstsq / paper"]
+    header = ["bone", "digitiser", "Fitzpatrick", "lstsq: first order / MC", "paper: first order / MC",
+              "point error predicted, lstsq / paper", "point error pooled, lstsq / paper"]
     rows = []
     for (b, s), r in summary.items():
-        rows.append([b, s] + [f"{r[k]:.3f}" for k in ("fitzpatrick", "lin_lstsq", "mc_lstsq", "lin_paper",
-                                                     "mc_paper")]
-                    + [f"{r['pred_lstsq']:.3f} / {r['pred_paper']:.3f}",
-                       f"{r['sim_lstsq']:.3f} / {r['sim_paper']:.3f}"])
+        pair = lambda a, c: f"{r[a]:.3f} / {r[c]:.3f}"  # noqa: E731
+        rows.append([b, s, f"{r['fitzpatrick']:.3f}", pair("lin_lstsq", "mc_lstsq"), pair("lin_paper", "mc_paper"),
+                     pair("pred_lstsq", "pred_paper"), pair("sim_lstsq", "sim_paper")])
     return markdown_table(header, rows)
