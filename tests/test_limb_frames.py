@@ -4,7 +4,7 @@ statuses of every model (frames, lines, the paper's). Fixed seeds everywhere."""
 import numpy as np
 import pytest
 
-from kneelib.limb import ArmReconstruction, frames_crb, reconstruct_arm, reconstruct_arm_from_frames
+from kneelib.limb import ArmReconstruction, bootstrap_bias, frames_crb, reconstruct_arm, reconstruct_arm_from_frames
 from kneelib.limb.frames import (
     MIN_SEGMENT_POSES,
     SHOULDER_SD,
@@ -555,3 +555,66 @@ def test_the_lines_model_takes_no_shoulder_centre():
     data, _ = _one_plane(44, n=20)
     with pytest.raises(ValueError, match="prior of model='frames'"):
         reconstruct_arm_from_frames(*data, model="lines", shoulder_centre=([0.0, 0.0, 0.0], 0.01))
+
+
+# --------------------------------------------------------------------------- the bias of a weakly determined arm
+def _reach(seed, trials=5, per=60):
+    """Noisy frames of ``trials`` forward reaches in one plane of elevation (the upper arm elevates while the
+    elbow extends, the forearm turns a little, the wrist wobbles): the elbow is weakly determined. Returns
+    ``(data, segments, forearm)``."""
+    rng = np.random.default_rng(seed)
+    parts = [[], [], [], []]
+    for _ in range(trials):
+        s = np.linspace(0.0, 1.0, per)
+        q = np.zeros((per, 7))
+        q[:, 0] = 0.6 + 0.05 * rng.normal(size=per)
+        q[:, 1] = 0.3 + 1.0 * s + 0.05 * rng.normal(size=per)
+        q[:, 2] = -0.3 + 0.05 * rng.normal(size=per)
+        q[:, 3] = 1.8 - 1.5 * s + 0.05 * rng.normal(size=per)
+        q[:, 4:6] = 0.2 * rng.normal(size=(per, 2))
+        roll = (s - 0.5) + 0.1 * rng.normal(size=per)
+        model = ArmModel(PATIENT)
+        X, fk = tcp_poses(model, q, forearm_roll=roll), model.joint_centres(q, roll)
+        for acc, v in zip(parts, (*perturb_frames(*X["forearm"], SIGMA_P, SIGMA_THETA, rng),
+                                  *perturb_frames(*X["hand"], SIGMA_P, SIGMA_THETA, rng))):
+            acc.append(v)
+    return [np.concatenate(a) for a in parts], [per] * trials, float(np.linalg.norm(fk["wrist"][0] - fk["elbow"][0]))
+
+
+@pytest.fixture(scope="module")
+def reaches():
+    out = []
+    for seed in range(8):
+        data, segments, forearm = _reach(seed)
+        arm = bootstrap_bias(*data, draws=10, segments=segments, shoulder_centre=(np.zeros(3), SHOULDER_SD))
+        out.append((arm, forearm))
+    return out
+
+
+def test_reaches_in_one_plane_give_a_short_forearm_beyond_its_standard_errors(reaches):
+    """The estimator's second-order bias (the rotation noise in the elbow's lever arm) is no longer small against
+    its standard errors when the motion determines the elbow weakly: over 8 seeds the forearm comes out short by
+    more than two standard errors on average."""
+    err = np.array([a.forearm_length - f for a, f in reaches])
+    se = np.array([a.std_errors_nominal["forearm_length"] for a, _ in reaches])
+    assert err.mean() < -2 * se.mean() and se.mean() < 0.003
+
+
+def test_the_bootstrap_measures_that_bias_and_names_it(reaches):
+    """The bootstrap's bias estimate (10 refits each) agrees with the Monte Carlo error's mean within 2.5 mm (about
+    three of their combined standard errors), removes most of it, and turns "ok" into "weak"."""
+    err = np.array([a.forearm_length - f for a, f in reaches])
+    bias = np.array([a.bias["forearm_length"] for a, _ in reaches])
+    assert bias.mean() < -0.002 and abs(bias.mean() - err.mean()) < 0.0025
+    assert abs((err - bias).mean()) < 0.5 * abs(err.mean())
+    weak = [a for a, _ in reaches if a.status == "weak"]
+    assert len(weak) >= 6 and all("the estimate is biased (parametric bootstrap" in a.status_reason for a in weak)
+    assert all("forearm length" in a.status_reason or "elbow in forearm" in a.status_reason for a in weak)
+
+
+def test_bootstrap_bias_refuses_what_it_cannot_measure():
+    data, segments, _ = _reach(20, trials=2, per=20)
+    with pytest.raises(ValueError, match="draws must be an integer of at least 2"):
+        bootstrap_bias(*data, draws=1, segments=segments)
+    with pytest.raises(ValueError, match="measures the frames model"):
+        bootstrap_bias(*data, model="lines", segments=segments)

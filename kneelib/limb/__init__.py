@@ -45,7 +45,7 @@ from kneelib.limb.model import (
     tcp_poses,
 )
 from kneelib.limb.common import ArmReconstruction
-from kneelib.limb.frames import frames_crb, reconstruct_arm_from_frames
+from kneelib.limb.frames import bootstrap_bias, frames_crb, reconstruct_arm_from_frames
 from kneelib.limb.reconstruct import LinesOptions, reconstruct_arm
 from kneelib.limb.streaming import StreamingArmEstimator, settling
 from kneelib.limb.uncertainty import arm_crb, arm_slow_bound

@@ -73,7 +73,8 @@ class ArmReconstruction:
     the TCP frames, ``elbow_in_forearm``, ``wrist_in_forearm``, ``wrist_in_hand`` (3,) m, and ``shoulders`` (K, 3), one
     per recording (for the lines model the fixed shoulder, (1, d)); the lines' ``elbow_offset``, ``wrist_offset``,
     ``hand_offset`` are NaN there. ``pose_weights`` (N,): the robust loss's weights (ones without one); ``outliers``:
-    indices of the poses it down-weighted.
+    indices of the poses it down-weighted. ``bias`` (name -> m): the estimate's expected error where it was
+    measured (:func:`~kneelib.limb.frames.bootstrap_bias`; empty otherwise).
 
     >>> from kneelib.limb import reconstruct_arm
     >>> from kneelib.limb.model import ArmModel, ideal_measurements, patient, random_joint_angles
@@ -117,6 +118,7 @@ class ArmReconstruction:
     shoulders: np.ndarray | None = None
     pose_weights: np.ndarray | None = None
     outliers: tuple = ()
+    bias: dict = field(default_factory=dict)
 
 
 

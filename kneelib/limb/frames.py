@@ -84,7 +84,9 @@ and ``std_errors_nominal`` keeps what the stated noise alone would give.
 Limits: the noise is taken as independent from pose to pose. Slow errors (cuff slack, skin motion over seconds)
 make the standard errors too small and the misfit tests too eager, as for the lines model (book/arm_streams.md);
 for such data state larger sigmas or thin the poses. The estimate keeps its ``O(sigma²)`` bias (about a third of
-the bound at 300 poses in the tests' arm, so it matters from a few thousand poses on).
+the bound at 300 poses in the tests' arm, so it matters from a few thousand poses on, and beyond two standard
+errors where the motion determines a centre weakly, as in reaches in one plane): :func:`bootstrap_bias` measures
+it and names it.
 """
 
 from __future__ import annotations
@@ -110,6 +112,9 @@ from kneelib.spatial import as_batch, check_rotations
 
 WEAK_SE = 0.005  # m: a quantity with a larger standard error under the stated noise is weakly determined
 UNDETERMINED_SE = 0.05  # m: a direction with a larger standard error is not determined by the motion
+BIAS_DRAWS = 20  # refits of :func:`bootstrap_bias`: the bias estimate's own noise is about se / sqrt(draws)
+BIAS_SE_RATIO = 2.0  # a bias above this many standard errors makes them misleading: status weak
+BIAS_FLOOR = 5e-4  # m: a bias below this is not named, whatever the standard errors
 EIG_FLOOR = 1e-12  # relative eigenvalue of the information below which a direction counts as exactly free
 MIN_SEGMENT_POSES = 5  # poses per recording with shoulder="per_segment" (3 shoulder coordinates + the shared arm)
 MIN_POSES = 6  # poses in all: 4 N residuals must exceed the 10 + 3 parameters of one shoulder
@@ -1195,8 +1200,83 @@ def reconstruct_arm_from_frames(R_WF, p_WF, R_WH, p_WH, *, model="frames", segme
                       shoulder_centre=check_shoulder_centre(shoulder_centre))
 
 
+#: The quantities :func:`bootstrap_bias` measures: the lengths, the shoulder and the centres in the cuff frames.
+BIAS_KEYS = ("forearm_length", "upper_arm_length", "shoulder", "elbow_in_forearm", "wrist_in_forearm",
+             "wrist_in_hand")
+
+
+def bootstrap_bias(R_WF, p_WF, R_WH, p_WH, *, draws=BIAS_DRAWS, seed=0, **options):
+    """:func:`reconstruct_arm_from_frames` with its bias measured: the fit, plus ``bias`` (name of
+    :data:`BIAS_KEYS` -> m, the estimate's expected error) from a parametric bootstrap.
+
+    The estimator is unbiased only to first order. The TCP rotation noise multiplies the unknown centres' lever
+    arms, an errors-in-variables effect of order ``sigma_theta²``, which grows when the motion identifies a centre
+    poorly: in a reach that moves the upper arm in one plane the forearm comes out several millimetres short, more
+    than twice its standard error, with status "ok" (tests/test_limb_frames.py). Adding the stated noise once more
+    to the recorded frames and fitting again repeats that error on top of the estimate, so the mean change over
+    ``draws`` refits (fixed ``seed``) estimates the bias; its own noise is about the standard error over
+    ``sqrt(draws)``. ``arm.<name> - arm.bias[name]`` is the first-order corrected value.
+
+    When a bias exceeds :data:`BIAS_SE_RATIO` standard errors (the largest component, and :data:`BIAS_FLOOR`), a
+    fit with status "ok" becomes "weak", naming it; "misfit" and "ambiguous" stay. ``options``: those of
+    :func:`reconstruct_arm_from_frames` (its noise model ``sigma_p``, ``sigma_theta`` is also the bootstrap's).
+    Costs ``draws + 1`` fits.
+
+    >>> from kneelib.limb.model import ArmModel, patient, random_joint_angles, tcp_poses
+    >>> rng = np.random.default_rng(1)
+    >>> q = random_joint_angles(150, rng)
+    >>> X = tcp_poses(ArmModel(patient("average_male")), q, forearm_roll=rng.uniform(-1, 1, 150))
+    >>> data = [*perturb_frames(*X["forearm"], SIGMA_P, SIGMA_THETA, rng),
+    ...         *perturb_frames(*X["hand"], SIGMA_P, SIGMA_THETA, rng)]
+    >>> arm = bootstrap_bias(*data, draws=5, shoulder="fixed")
+    >>> sorted(arm.bias)[:2], arm.status, bool(abs(arm.bias["forearm_length"]) < 2 * arm.std_errors["forearm_length"])
+    (['elbow_in_forearm', 'forearm_length'], 'ok', True)
+    """
+    import warnings
+
+    if not (isinstance(draws, (int, np.integer)) and draws >= 2):
+        raise ValueError(f"draws must be an integer of at least 2 refits, got {draws!r} (default {BIAS_DRAWS})")
+    if options.get("model", "frames") != "frames":
+        raise ValueError("bootstrap_bias measures the frames model (model='frames'); the lines least squares has "
+                         "its first-order bias correction in kneelib.limb.reconstruct_arm (bias_correction=True)")
+    arm = reconstruct_arm_from_frames(R_WF, p_WF, R_WH, p_WH, **options)
+    sigma_p, sigma_theta = options.get("sigma_p", SIGMA_P), options.get("sigma_theta", SIGMA_THETA)
+    rng = np.random.default_rng(seed)
+    sums, n = {k: 0.0 for k in BIAS_KEYS}, 0
+    for _ in range(draws):
+        Rf, pf = perturb_frames(R_WF, p_WF, sigma_p, sigma_theta, rng)
+        Rh, ph = perturb_frames(R_WH, p_WH, sigma_p, sigma_theta, rng)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")      # the refits' warnings repeat the fit's own
+                again = reconstruct_arm_from_frames(Rf, pf, Rh, ph, **options)
+        except ValueError:
+            continue                                   # a refit the noise made undetermined: left out
+        for k in BIAS_KEYS:
+            sums[k] = sums[k] + np.asarray(getattr(again, k), dtype=float) - np.asarray(getattr(arm, k), dtype=float)
+        n += 1
+    if n < 2:
+        raise ValueError(f"only {n} of {draws} refits returned an arm: the motion is undetermined at the stated "
+                         "noise; record more motion before measuring the bias")
+    bias = {k: sums[k] / n for k in BIAS_KEYS}
+    se = arm.std_errors_nominal or arm.std_errors
+    named = []
+    for k in BIAS_KEYS:
+        size = float(np.linalg.norm(bias[k]))
+        limit = BIAS_SE_RATIO * float(np.max(se.get(k, np.inf)))
+        if size > max(BIAS_FLOOR, limit):
+            named.append(f"{k.replace('_', ' ')} {_mm(size)} ({size / (limit / BIAS_SE_RATIO):.1f} standard errors)")
+    status, reason = arm.status, arm.status_reason
+    if named and status in ("ok", "weak"):
+        why = (f"the estimate is biased (parametric bootstrap, {n} refits): {', '.join(named)}; the rotation noise "
+               "in the lever arms of weakly determined centres; subtract arm.bias for a first-order correction, or "
+               "move the joints through larger ranges")
+        status, reason = "weak", f"{reason}; {why}" if reason else why
+    return dataclasses.replace(arm, bias=bias, status=status, status_reason=reason)
+
+
 __all__ = [
-    "EIG_FLOOR", "MAX_OUTLIER_FRACTION", "MIN_POSES", "MIN_SEGMENT_POSES", "SHOULDER_MODES", "SHOULDER_SD",
+    "BIAS_DRAWS", "BIAS_FLOOR", "BIAS_KEYS", "BIAS_SE_RATIO", "bootstrap_bias", "EIG_FLOOR", "MAX_OUTLIER_FRACTION", "MIN_POSES", "MIN_SEGMENT_POSES", "SHOULDER_MODES", "SHOULDER_SD",
     "UNDETERMINED_SE", "centre_prior", "check_shoulder_centre", "check_shoulder_sd", "shoulder_prior",
     "WEAK_SE", "check_frames", "elbow_axis_constraint", "elbow_start", "frames_covariances", "frames_crb",
     "frames_fit", "frames_jacobian", "frames_layout", "frames_residual_covariance", "frames_residuals",
