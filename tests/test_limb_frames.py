@@ -558,34 +558,15 @@ def test_the_lines_model_takes_no_shoulder_centre():
 
 
 # --------------------------------------------------------------------------- the bias of a weakly determined arm
-def _reach(seed, trials=5, per=60):
-    """Noisy frames of ``trials`` forward reaches in one plane of elevation (the upper arm elevates while the
-    elbow extends, the forearm turns a little, the wrist wobbles): the elbow is weakly determined. Returns
-    ``(data, segments, forearm)``."""
-    rng = np.random.default_rng(seed)
-    parts = [[], [], [], []]
-    for _ in range(trials):
-        s = np.linspace(0.0, 1.0, per)
-        q = np.zeros((per, 7))
-        q[:, 0] = 0.6 + 0.05 * rng.normal(size=per)
-        q[:, 1] = 0.3 + 1.0 * s + 0.05 * rng.normal(size=per)
-        q[:, 2] = -0.3 + 0.05 * rng.normal(size=per)
-        q[:, 3] = 1.8 - 1.5 * s + 0.05 * rng.normal(size=per)
-        q[:, 4:6] = 0.2 * rng.normal(size=(per, 2))
-        roll = (s - 0.5) + 0.1 * rng.normal(size=per)
-        model = ArmModel(PATIENT)
-        X, fk = tcp_poses(model, q, forearm_roll=roll), model.joint_centres(q, roll)
-        for acc, v in zip(parts, (*perturb_frames(*X["forearm"], SIGMA_P, SIGMA_THETA, rng),
-                                  *perturb_frames(*X["hand"], SIGMA_P, SIGMA_THETA, rng))):
-            acc.append(v)
-    return [np.concatenate(a) for a in parts], [per] * trials, float(np.linalg.norm(fk["wrist"][0] - fk["elbow"][0]))
-
-
 @pytest.fixture(scope="module")
 def reaches():
+    """8 simulated reaches in one plane (kneelib.studies.arm_recorded.simulated_reaches), each fitted with its
+    bootstrap bias (10 refits): [(arm, true forearm length)]."""
+    from kneelib.studies.arm_recorded import simulated_reaches
+
     out = []
     for seed in range(8):
-        data, segments, forearm = _reach(seed)
+        data, segments, forearm = simulated_reaches(seed)
         arm = bootstrap_bias(*data, draws=10, segments=segments, shoulder_centre=(np.zeros(3), SHOULDER_SD))
         out.append((arm, forearm))
     return out
@@ -613,7 +594,9 @@ def test_the_bootstrap_measures_that_bias_and_names_it(reaches):
 
 
 def test_bootstrap_bias_refuses_what_it_cannot_measure():
-    data, segments, _ = _reach(20, trials=2, per=20)
+    from kneelib.studies.arm_recorded import simulated_reaches
+
+    data, segments, _ = simulated_reaches(20, trials=2, per=20)
     with pytest.raises(ValueError, match="draws must be an integer of at least 2"):
         bootstrap_bias(*data, draws=1, segments=segments)
     with pytest.raises(ValueError, match="measures the frames model"):

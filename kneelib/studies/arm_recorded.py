@@ -863,6 +863,64 @@ def sliding_cuff_table(rows, flexion=SLIDE_WRIST["flexion"]):
                            "towards the cuff (dorsal)", "gap"], body)
 
 
+def simulated_reaches(seed, trials=5, per=60):
+    """Noisy cuff frames of ``trials`` simulated forward reaches of the average man, ``per`` poses each, in one
+    plane of elevation: the upper arm elevates while the elbow extends, the forearm turns a little, the wrist
+    wobbles (the library's stated noise, :func:`kneelib.limb.frames.perturb_frames`). The elbow is weakly
+    determined, as in the recorded reaches. Returns ``(data, segments, forearm)``: the four frame arrays, the
+    recordings' lengths and the true forearm length (m).
+
+    >>> data, segments, forearm = simulated_reaches(0, trials=2, per=10)
+    >>> data[0].shape, segments, round(forearm, 4)
+    ((20, 3, 3), [10, 10], 0.2689)
+    """
+    from kneelib.limb.frames import perturb_frames
+    from kneelib.limb.model import ArmModel, patient, tcp_poses
+    from kneelib.limb.uncertainty import SIGMA_P, SIGMA_THETA
+
+    rng = np.random.default_rng(seed)
+    model = ArmModel(patient("average_male"))
+    parts = [[], [], [], []]
+    for _ in range(trials):
+        s = np.linspace(0.0, 1.0, per)
+        wobble = lambda size, shape=(per,): size * rng.normal(size=shape)  # noqa: E731
+        q = np.zeros((per, 7))
+        q[:, 0], q[:, 1] = 0.6 + wobble(0.05), 0.3 + 1.0 * s + wobble(0.05)
+        q[:, 2], q[:, 3] = -0.3 + wobble(0.05), 1.8 - 1.5 * s + wobble(0.05)
+        q[:, 4:6] = wobble(0.2, (per, 2))
+        roll = (s - 0.5) + wobble(0.1)
+        X, fk = tcp_poses(model, q, forearm_roll=roll), model.joint_centres(q, roll)
+        frames = (*perturb_frames(*X["forearm"], SIGMA_P, SIGMA_THETA, rng),
+                  *perturb_frames(*X["hand"], SIGMA_P, SIGMA_THETA, rng))
+        for acc, v in zip(parts, frames):
+            acc.append(v)
+    forearm = float(np.linalg.norm(fk["wrist"][0] - fk["elbow"][0]))
+    return [np.concatenate(a) for a in parts], [per] * trials, forearm
+
+
+def reach_bias_study(seeds=range(8), draws=10):
+    """The frames model on :func:`simulated_reaches` (centre known to ``SHOULDER_SD``), each with its bootstrap bias
+    (:func:`kneelib.limb.bootstrap_bias`, ``draws`` refits): dict of arrays over the seeds, m: ``error`` (forearm
+    length minus the truth), ``std_error`` (its nominal standard error), ``bias`` (the bootstrap's),
+    ``status`` (after the bootstrap) and ``status_alone`` (the fit's own).
+
+    >>> r = reach_bias_study(seeds=[0], draws=2)
+    >>> sorted(r), r["status"].shape
+    (['bias', 'error', 'status', 'status_alone', 'std_error'], (1,))
+    """
+    from kneelib.limb import bootstrap_bias, reconstruct_arm_from_frames
+
+    rows = []
+    for seed in seeds:
+        data, segments, forearm = simulated_reaches(seed)
+        options = {"segments": segments, "shoulder_centre": (np.zeros(3), SHOULDER_SD)}
+        arm = bootstrap_bias(*data, draws=draws, **options)
+        rows.append((arm.forearm_length - forearm, arm.std_errors_nominal["forearm_length"],
+                     arm.bias["forearm_length"], arm.status, reconstruct_arm_from_frames(*data, **options).status))
+    keys = ("error", "std_error", "bias", "status", "status_alone")
+    return {k: np.array(v) for k, v in zip(keys, zip(*rows))}
+
+
 def target_table(targets):
     """Markdown table of :func:`subject_targets` per subject against :data:`TARGETS`.
 
