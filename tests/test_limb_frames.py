@@ -560,37 +560,30 @@ def test_the_lines_model_takes_no_shoulder_centre():
 # --------------------------------------------------------------------------- the bias of a weakly determined arm
 @pytest.fixture(scope="module")
 def reaches():
-    """8 simulated reaches in one plane (kneelib.studies.arm_recorded.simulated_reaches), each fitted with its
-    bootstrap bias (10 refits): [(arm, true forearm length)]."""
-    from kneelib.studies.arm_recorded import simulated_reaches
+    """8 simulated reaches in one plane, each fitted with its bootstrap bias (10 refits): the chapter's study
+    (kneelib.studies.arm_recorded.reach_bias_study), dict of arrays over the seeds."""
+    from kneelib.studies.arm_recorded import reach_bias_study
 
-    out = []
-    for seed in range(8):
-        data, segments, forearm = simulated_reaches(seed)
-        arm = bootstrap_bias(*data, draws=10, segments=segments, shoulder_centre=(np.zeros(3), SHOULDER_SD))
-        out.append((arm, forearm))
-    return out
+    return reach_bias_study(seeds=range(8), draws=10)
 
 
 def test_reaches_in_one_plane_give_a_short_forearm_beyond_its_standard_errors(reaches):
     """The estimator's second-order bias (the rotation noise in the elbow's lever arm) is no longer small against
     its standard errors when the motion determines the elbow weakly: over 8 seeds the forearm comes out short by
     more than two standard errors on average."""
-    err = np.array([a.forearm_length - f for a, f in reaches])
-    se = np.array([a.std_errors_nominal["forearm_length"] for a, _ in reaches])
+    err, se = reaches["error"], reaches["std_error"]
     assert err.mean() < -2 * se.mean() and se.mean() < 0.003
 
 
 def test_the_bootstrap_measures_that_bias_and_names_it(reaches):
     """The bootstrap's bias estimate (10 refits each) agrees with the Monte Carlo error's mean within 2.5 mm (about
     three of their combined standard errors), removes most of it, and turns "ok" into "weak"."""
-    err = np.array([a.forearm_length - f for a, f in reaches])
-    bias = np.array([a.bias["forearm_length"] for a, _ in reaches])
+    err, bias = reaches["error"], reaches["bias"]
     assert bias.mean() < -0.002 and abs(bias.mean() - err.mean()) < 0.0025
     assert abs((err - bias).mean()) < 0.5 * abs(err.mean())
-    weak = [a for a, _ in reaches if a.status == "weak"]
-    assert len(weak) >= 6 and all("the estimate is biased (parametric bootstrap" in a.status_reason for a in weak)
-    assert all("forearm length" in a.status_reason or "elbow in forearm" in a.status_reason for a in weak)
+    weak = [r for r, st in zip(reaches["reason"], reaches["status"]) if st == "weak"]
+    assert len(weak) >= 6 and all("the estimate is biased (parametric bootstrap" in r for r in weak)
+    assert all("forearm length" in r or "elbow in forearm" in r for r in weak)
 
 
 def test_bootstrap_bias_refuses_what_it_cannot_measure():

@@ -902,11 +902,11 @@ def reach_bias_study(seeds=range(8), draws=10):
     """The frames model on :func:`simulated_reaches` (centre known to ``SHOULDER_SD``), each with its bootstrap bias
     (:func:`kneelib.limb.bootstrap_bias`, ``draws`` refits): dict of arrays over the seeds, m: ``error`` (forearm
     length minus the truth), ``std_error`` (its nominal standard error), ``bias`` (the bootstrap's),
-    ``status`` (after the bootstrap) and ``status_alone`` (the fit's own).
+    ``status`` and ``reason`` (after the bootstrap) and ``status_alone`` (the fit's own).
 
     >>> r = reach_bias_study(seeds=[0], draws=2)
     >>> sorted(r), r["status"].shape
-    (['bias', 'error', 'status', 'status_alone', 'std_error'], (1,))
+    (['bias', 'error', 'reason', 'status', 'status_alone', 'std_error'], (1,))
     """
     from kneelib.limb import bootstrap_bias, reconstruct_arm_from_frames
 
@@ -916,8 +916,9 @@ def reach_bias_study(seeds=range(8), draws=10):
         options = {"segments": segments, "shoulder_centre": (np.zeros(3), SHOULDER_SD)}
         arm = bootstrap_bias(*data, draws=draws, **options)
         rows.append((arm.forearm_length - forearm, arm.std_errors_nominal["forearm_length"],
-                     arm.bias["forearm_length"], arm.status, reconstruct_arm_from_frames(*data, **options).status))
-    keys = ("error", "std_error", "bias", "status", "status_alone")
+                     arm.bias["forearm_length"], arm.status, arm.status_reason,
+                     reconstruct_arm_from_frames(*data, **options).status))
+    keys = ("error", "std_error", "bias", "status", "reason", "status_alone")
     return {k: np.array(v) for k, v in zip(keys, zip(*rows))}
 
 
